@@ -1,0 +1,6 @@
+"""The drillstring's bottom-hole assembly: parameters, linear (delay) models for stability, and
+the nonlinear time-domain simulator that verifies every candidate."""
+from .params import BHA, PPMD, PDCBit, RollerConeBit, ShockAbsorber, rad_s_to_rpm, rpm_to_rad_s
+
+__all__ = ["BHA", "PPMD", "PDCBit", "RollerConeBit", "ShockAbsorber", "rad_s_to_rpm",
+           "rpm_to_rad_s"]

@@ -1,0 +1,78 @@
+"""Engineering units for problem files (pint).
+
+Problem files may write ``"9 in"``, ``"30 kpsi"``, ``"1 kWh"`` or ``"30000 rpm"``; every value is
+converted to SI on load. A bare number is taken to be in the SI unit of the key. Angles are
+radians, so ``rpm`` becomes rad/s.
+"""
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import pint
+
+__all__ = ["to_si", "UnitError", "registry"]
+
+
+class UnitError(ValueError):
+    """A value that is not a quantity of the expected dimension."""
+
+
+@lru_cache(maxsize=1)
+def registry() -> pint.UnitRegistry:
+    ureg = pint.UnitRegistry(autoconvert_offset_to_baseunit=True)
+    # pint knows psi and (via prefixes) kpsi; ksi is the structural engineer's spelling.
+    if "ksi" not in ureg:
+        ureg.define("ksi = 1000 * psi")
+    return ureg
+
+
+@lru_cache(maxsize=256)
+def _target(unit: str):
+    return registry().Quantity(1.0, registry().parse_units(unit) if unit not in ("", "1") else "")
+
+
+def to_si(value, unit: str) -> float:
+    """Convert ``value`` (number or string with units) to a float in ``unit``.
+
+    Parameters
+    ----------
+    value : float, int or str
+        ``3.0`` (already in ``unit``) or ``"3 in"``.
+    unit : str
+        The SI unit the caller wants, e.g. ``"m"``, ``"Pa"``, ``"rad/s"``, ``"J"``, ``"1"``.
+
+    Raises
+    ------
+    UnitError
+        With a message fit to follow ``key:``.
+    """
+    if isinstance(value, bool):
+        raise UnitError(f"expected a quantity in {unit or 'dimensionless'}, got a boolean")
+    if isinstance(value, (int, float)):
+        x = float(value)
+    elif isinstance(value, str):
+        ureg = registry()
+        try:
+            q = ureg.Quantity(value.strip())
+        except Exception as exc:  # pint raises several unrelated types
+            raise UnitError(f"cannot read {value!r} as a quantity ({type(exc).__name__})") from None
+        tgt = _target(unit)
+        if not isinstance(q, pint.Quantity):
+            q = ureg.Quantity(float(q), "")
+        if q.dimensionality != tgt.dimensionality:
+            raise UnitError(
+                f"{value!r} has units of {q.units:~} ({_dim(q)}); expected {unit or 'a pure number'}"
+                f" ({_dim(tgt)})"
+            )
+        x = float(q.to(tgt.units).magnitude)
+    else:
+        raise UnitError(f"expected a number or a string with units, got {type(value).__name__}")
+    if not math.isfinite(x):
+        raise UnitError(f"must be finite, got {value!r}")
+    return x
+
+
+def _dim(q) -> str:
+    d = str(q.dimensionality)
+    return "dimensionless" if d == "dimensionless" else d
