@@ -1,6 +1,6 @@
 """The drillstring's bottom-hole assembly: parameters, linear (delay) models for stability, and
 the nonlinear time-domain simulator that verifies every candidate."""
-from .params import BHA, PPMD, PDCBit, RollerConeBit, ShockAbsorber, rad_s_to_rpm, rpm_to_rad_s
+from .params import BHA, PPMD, Drilling, PDCBit, RollerConeBit, ShockAbsorber, rad_s_to_rpm, rpm_to_rad_s
 
-__all__ = ["BHA", "PPMD", "PDCBit", "RollerConeBit", "ShockAbsorber", "rad_s_to_rpm",
+__all__ = ["BHA", "Drilling", "PPMD", "PDCBit", "RollerConeBit", "ShockAbsorber", "rad_s_to_rpm",
            "rpm_to_rad_s"]

@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 
 from ..schema import opt, q
 
-__all__ = ["BHA", "PDCBit", "RollerConeBit", "PPMD", "ShockAbsorber", "rpm_to_rad_s",
+__all__ = ["Drilling", "BHA", "PDCBit", "RollerConeBit", "PPMD", "ShockAbsorber", "rpm_to_rad_s",
            "rad_s_to_rpm"]
 
 
@@ -143,3 +143,21 @@ class ShockAbsorber:
     mass: float = q("kg", 200.0, doc="m_abs")
     stiffness: float = q("N/m", ge=0.0, doc="k_abs")
     damping: float = q("N*s/m", ge=0.0, doc="c_abs")
+
+
+@dataclass(frozen=True)
+class Drilling:
+    """The ``[drilling]`` section of a problem file: the BHA and its bits (Table 5.1, 5.2).
+
+    Stages state their own operating points (speed, formation stiffness) in their sections.
+    """
+
+    bha: BHA = opt(BHA)
+    bit: str = opt("pdc", doc="'pdc' or 'roller_cone'")
+    pdc: PDCBit = opt(PDCBit)
+    roller_cone: RollerConeBit = opt(RollerConeBit)
+
+    def _check(self):
+        if self.bit not in ("pdc", "roller_cone"):
+            return [("bit", f"must be 'pdc' or 'roller_cone', got {self.bit!r}")]
+        return []
