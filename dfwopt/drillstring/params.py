@@ -140,9 +140,9 @@ class PPMD:
 class ShockAbsorber:
     """Shock absorber between bit and collar (seed eq 5.1): the sub carrying the bit."""
 
-    mass: float = q("kg", 200.0, doc="m_abs")
     stiffness: float = q("N/m", ge=0.0, doc="k_abs")
     damping: float = q("N*s/m", ge=0.0, doc="c_abs")
+    mass: float = q("kg", 200.0, doc="m_abs")
 
 
 @dataclass(frozen=True)
