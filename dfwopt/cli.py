@@ -1,0 +1,157 @@
+"""The ``dfwopt`` command line (SPEC.md sec 5).
+
+    dfwopt solve NAME|PATH [--out DIR] [--json] [--seed N] [--storage URL] [--quick]
+    dfwopt study NAME|--all [--out DIR] [--quick]
+    dfwopt list
+    dfwopt show NAME
+    dfwopt worker STUDY --storage URL [--trials N]
+
+Exit codes: 0 success (every chosen design verified), 1 verification failed, 2 invalid input
+(``error: FILE: key.path: reason``), 3 infeasible (binding constraints and by how much).
+With ``--json`` stdout holds only the result JSON; progress goes to stderr.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from . import __version__
+from .errors import DfwoptError, ProblemError
+
+__all__ = ["main"]
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="dfwopt", description="Downhole flywheel, magnetic-bearing "
+                                 "and proof-mass-damper design synthesis.")
+    ap.add_argument("--version", action="version", version=f"dfwopt {__version__}")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    s = sub.add_parser("solve", help="size, tune, verify and report a design")
+    s.add_argument("problem", help="shipped problem name or path to a .toml file")
+    s.add_argument("--out", type=Path, help="output directory (default ./dfwopt-out/NAME/)")
+    s.add_argument("--json", action="store_true", help="print the result JSON alone on stdout")
+    s.add_argument("--seed", type=int, default=0, help="seed of samplers and disturbances")
+    s.add_argument("--storage", help="RDB URL for the searches, e.g. postgresql://host/db "
+                   "(default: SQLite in the output directory)")
+    s.add_argument("--quick", action="store_true", help="fewer trials, shorter simulations")
+    st = sub.add_parser("study", help="run a study report")
+    g = st.add_mutually_exclusive_group(required=True)
+    g.add_argument("name", nargs="?", help="study name or path to a study .toml")
+    g.add_argument("--all", action="store_true", help="run every shipped study")
+    st.add_argument("--out", type=Path, help="output directory (default ./dfwopt-out/studies/NAME/)")
+    st.add_argument("--quick", action="store_true", help="coarse grids, short simulations")
+    sub.add_parser("list", help="list shipped problems and studies")
+    sh = sub.add_parser("show", help="print a shipped problem file")
+    sh.add_argument("name")
+    w = sub.add_parser("worker", help="join a distributed PPMD search as one more worker")
+    w.add_argument("study", help="study name (printed by `dfwopt solve --storage`)")
+    w.add_argument("--storage", required=True, help="the study's RDB URL")
+    w.add_argument("--trials", type=int, default=None, help="trials for this worker")
+    return ap
+
+
+def _err(msg: str) -> None:
+    print(f"error: {msg}", file=sys.stderr)
+
+
+def _cmd_solve(a) -> int:
+    from .pipeline import solve
+    from .problem import load_problem
+    from .recording import jsonable, write_json
+    from .report import write_report
+    problem = load_problem(a.problem)
+    out = a.out or Path("dfwopt-out") / problem.name
+    result = solve(problem, out_dir=out, seed=a.seed, storage=a.storage, quick=a.quick,
+                   progress=True)
+    d = result.to_dict()
+    write_json(out / "result.json", d)
+    write_report(result, out)
+    if a.json:
+        sys.stdout.write(json.dumps(jsonable(d), indent=2) + "\n")
+    else:
+        _print_summary(result, out)
+    if result.error is not None:
+        _err(str(result.error))
+    return result.exit_code
+
+
+def _print_summary(result, out: Path) -> None:
+    print(f"dfwopt: {result.problem.name}: {result.status} (exit {result.exit_code}) "
+          f"in {result.seconds:.1f} s")
+    if "sizing" in result.stages:
+        f = result.stages["sizing"].result.flywheel
+        print(f"  flywheel  {2 * f.outer_radius / 0.0254:.3f}/{2 * f.inner_radius / 0.0254:.3f} in"
+              f" x {f.length / 0.3048:.2f} ft, {f.mass:.1f} kg, {f.energy / 3.6e6:.3f} kWh at "
+              f"{f.max_speed * 30 / 3.141592653589793:,.0f} rpm")
+    for name, st in result.stages.items():
+        summary = getattr(st.result, "summary", None)
+        if name != "sizing" and callable(summary):
+            print(f"  {name:<9} {summary()}")
+    n = len(result.verdicts)
+    ok = sum(v.passed for v in result.verdicts)
+    print(f"  verification: {ok}/{n} candidates passed")
+    print(f"  wrote {out / 'result.json'}, {out / 'report.md'}, {out / 'report.html'}")
+
+
+def _cmd_study(a) -> int:
+    from .studies import definitions, load, run_study
+    from .recording import write_json
+    names = list(definitions()) if a.all else [a.name]
+    base = a.out or Path("dfwopt-out") / "studies"
+    rc = 0
+    for n in names:
+        d = load(n)
+        out = (base / d.name) if (a.all or a.out is None) else base
+        print(f"study {d.name}: {d.title} -> {out}", file=sys.stderr)
+        summary = run_study(d, out, quick=a.quick)
+        write_json(out / "summary.json", summary)
+        print(f"  {d.name}: wrote {', '.join(sorted(p.name for p in out.iterdir()))}")
+    return rc
+
+
+def _cmd_list(a) -> int:
+    from .problem import load_problem, shipped_problems
+    from .studies import definitions, load
+    print("problems:")
+    for n in shipped_problems():
+        print(f"  {n:<24} {load_problem(n).meta.title}")
+    print("studies:")
+    for n in definitions():
+        print(f"  {n:<24} {load(n).title}")
+    return 0
+
+
+def _cmd_show(a) -> int:
+    from .problem import shipped_problems
+    known = shipped_problems()
+    if a.name not in known:
+        raise ProblemError(a.name, "<name>", "no such problem; shipped problems: "
+                           + ", ".join(known))
+    sys.stdout.write(known[a.name].read_text())
+    return 0
+
+
+def _cmd_worker(a) -> int:
+    from .ppmd import run_worker
+    run_worker(a.study, a.storage, a.trials)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = _parser().parse_args(argv)
+    cmd = {"solve": _cmd_solve, "study": _cmd_study, "list": _cmd_list, "show": _cmd_show,
+           "worker": _cmd_worker}[a.cmd]
+    try:
+        return cmd(a)
+    except DfwoptError as exc:
+        _err(str(exc))
+        return exc.exit_code
+    except KeyboardInterrupt:
+        _err("interrupted; searches resume from their storage when run again")
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

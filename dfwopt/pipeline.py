@@ -1,0 +1,216 @@
+"""The pipeline: problem -> stages -> candidates -> verification -> result (SPEC.md sec 2).
+
+A stage is a function ``stage(problem, earlier, ctx) -> StageOutcome``: it reads the problem and
+the outcomes of earlier stages, proposes candidates, has each verified by a time-domain
+simulation, and returns the accepted one with every verdict. A stage with no accepted
+candidate raises :class:`~dfwopt.errors.VerificationError`; one whose model has no feasible
+point raises :class:`~dfwopt.errors.InfeasibleError`. The pipeline records either in the result
+(status and exit code) and stops there, since later stages build on earlier ones.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Callable
+
+from . import __version__
+from .errors import DfwoptError, InfeasibleError, VerificationError
+from .problem import Problem
+from .recording import Log
+from .sizing import SizingResult, size, verify_sizing
+from .verify import Verdict
+
+__all__ = ["Context", "StageOutcome", "Result", "solve", "STAGES"]
+
+
+@dataclass(frozen=True)
+class Context:
+    """Run settings shared by the stages (no global state)."""
+
+    out_dir: Path
+    seed: int = 0
+    storage: str | None = None
+    quick: bool = False
+    log: Log = field(default_factory=lambda: Log(False))
+
+
+@dataclass(frozen=True)
+class StageOutcome:
+    """What a stage decided: its accepted result, and every candidate's verdict."""
+
+    name: str
+    result: Any                      #: has .to_dict()
+    verdicts: tuple[Verdict, ...]
+    seconds: float = 0.0
+    data: dict = field(default_factory=dict, repr=False)   #: extras for the report (histories)
+
+    @property
+    def accepted(self) -> bool:
+        return any(v.passed for v in self.verdicts)
+
+    def to_dict(self) -> dict:
+        d = self.result.to_dict() if hasattr(self.result, "to_dict") else dict(self.result)
+        d.setdefault("verification", {})
+        if isinstance(d["verification"], dict):
+            d["verification"].setdefault("candidates", [v.to_dict() for v in self.verdicts])
+            d["verification"].setdefault("passed", self.accepted)
+        d["wall_time_s"] = self.seconds
+        return d
+
+
+# ----------------------------------------------------------------------------- stages
+def sizing_stage(problem: Problem, earlier: dict, ctx: Context) -> StageOutcome:
+    """Size the vessels and rotor (CasADi NLP), then verify by a discharge simulation.
+
+    Candidates: the NLP optimum for the required energy; if its discharge delivers too little
+    (parasitic losses), the next candidate is re-sized for the requirement plus the measured
+    shortfall, up to three candidates.
+    """
+    spec = problem.sizing
+    verdicts, req = [], spec.flywheel.energy
+    for k in range(3):
+        trial = replace(spec, flywheel=replace(spec.flywheel, energy=req))
+        res = size(trial)
+        verdict, dis = verify_sizing(res, spec)
+        verdict = replace(verdict, candidate=f"nlp_optimum_{k}" if k else "nlp_optimum",
+                          note=f"sized for {req / 3.6e6:.4g} kWh")
+        verdicts.append(verdict)
+        ctx.log("sizing", f"candidate {k}: {verdict.reason}")
+        if verdict.passed:
+            return StageOutcome("sizing", res, tuple(verdicts), data={"discharge": dis})
+        short = spec.flywheel.energy - dis.delivered_energy
+        if short <= 0:
+            break
+        req = req + short * 1.001
+    raise VerificationError("sizing", [v.reason for v in verdicts])
+
+
+def _rotor_from_sizing(sz: SizingResult):
+    from .amb.rotor import FlywheelRotor
+    f = sz.flywheel
+    return FlywheelRotor.from_hollow_cylinder(f.outer_radius, f.inner_radius, f.length,
+                                              f.material.density)
+
+
+def amb_stage(problem: Problem, earlier: dict, ctx: Context) -> StageOutcome:
+    """Magnetic-bearing gains for the sized rotor (CasADi NLP + LMI certificate), verified by
+    nonlinear levitation in the drilling BHA."""
+    from .amb.stage import run_amb_stage
+    rotor = _rotor_from_sizing(earlier["sizing"].result)
+    res = run_amb_stage(problem.amb, rotor, None, quick=ctx.quick)
+    verdicts = tuple(getattr(res, "verdicts", ()))
+    return StageOutcome("amb", res, verdicts)
+
+
+def ppmd_stage(problem: Problem, earlier: dict, ctx: Context) -> StageOutcome:
+    """Passive proof-mass damper: optuna on the Chebyshev spectral abscissa, verified by the
+    nonlinear drillstring simulator."""
+    from .ppmd import run_ppmd_stage
+    res = run_ppmd_stage(problem.ppmd, problem.drilling, out_dir=ctx.out_dir,
+                         storage=ctx.storage, seed=ctx.seed, quick=ctx.quick,
+                         progress=ctx.log.enabled)
+    verdicts = tuple(getattr(res, "verdicts", ()))
+    return StageOutcome("ppmd", res, verdicts)
+
+
+#: (name, function, predicate on the problem saying whether it runs)
+STAGES: tuple[tuple[str, Callable, Callable[[Problem], bool]], ...] = (
+    ("sizing", sizing_stage, lambda p: True),
+    ("amb", amb_stage, lambda p: p.amb is not None),
+    ("ppmd", ppmd_stage, lambda p: p.ppmd is not None),
+)
+
+
+# ----------------------------------------------------------------------------- result
+@dataclass(frozen=True)
+class Result:
+    """The outcome of :func:`solve`; ``to_dict()`` is the CLI's JSON."""
+
+    problem: Problem
+    stages: dict[str, StageOutcome]
+    status: str                   #: "ok", "verification_failed" or "infeasible"
+    error: DfwoptError | None = None
+    seconds: float = 0.0
+
+    @property
+    def exit_code(self) -> int:
+        return 0 if self.error is None else self.error.exit_code
+
+    @property
+    def verdicts(self) -> list[Verdict]:
+        return [v for s in self.stages.values() for v in s.verdicts]
+
+    def to_dict(self) -> dict:
+        d: dict = {
+            "dfwopt_version": __version__,
+            "problem": {"name": self.problem.name, "path": self.problem.path,
+                        "title": self.problem.meta.title},
+            "status": self.status, "exit_code": self.exit_code, "wall_time_s": self.seconds,
+        }
+        for name, st in self.stages.items():
+            d[name] = st.to_dict()
+        d["verification"] = {
+            "all_passed": self.error is None and all(s.accepted for s in self.stages.values()),
+            "candidates": [v.to_dict() for v in self.verdicts],
+        }
+        if self.error is not None:
+            err = {"stage": getattr(self.error, "stage", ""), "message": str(self.error)}
+            if isinstance(self.error, InfeasibleError):
+                err["violations"] = [{"constraint": v.name, f"amount_{v.unit}": v.amount,
+                                      "detail": v.detail} for v in self.error.violations]
+            if isinstance(self.error, VerificationError):
+                err["reasons"] = list(self.error.reasons)
+            d["error"] = err
+        return d
+
+
+def solve(problem: Problem, *, out_dir: str | Path | None = None, seed: int = 0,
+          storage: str | None = None, quick: bool = False, progress: bool = False) -> Result:
+    """Run every stage the problem asks for, verifying every candidate.
+
+    Parameters
+    ----------
+    problem : Problem
+        From :func:`dfwopt.load_problem`.
+    out_dir : path, optional
+        Where searches keep their storage (SQLite) and stages their files; default
+        ``./dfwopt-out/<problem name>``.
+    seed : int
+        Seed of every sampler and random disturbance (reproducible runs).
+    storage : str, optional
+        RDB URL for the searches (``postgresql://...``); default SQLite in ``out_dir``.
+    quick : bool
+        Fewer trials and shorter simulations, for a first look.
+    progress : bool
+        Progress lines on stderr.
+
+    Returns
+    -------
+    Result
+        ``result.exit_code`` is 0 only when every accepted design passed verification.
+    """
+    out = Path(out_dir) if out_dir is not None else Path("dfwopt-out") / problem.name
+    out.mkdir(parents=True, exist_ok=True)
+    ctx = Context(out_dir=out, seed=seed, storage=storage, quick=quick, log=Log(progress))
+    t0 = time.perf_counter()
+    done: dict[str, StageOutcome] = {}
+    status, error = "ok", None
+    for name, fn, wanted in STAGES:
+        if not wanted(problem):
+            continue
+        ctx.log(name, "started")
+        ts = time.perf_counter()
+        try:
+            outcome = fn(problem, done, ctx)
+        except InfeasibleError as exc:
+            status, error = "infeasible", exc
+            ctx.log(name, f"infeasible: {exc}")
+            break
+        except VerificationError as exc:
+            status, error = "verification_failed", exc
+            ctx.log(name, f"verification failed: {exc}")
+            break
+        done[name] = replace(outcome, seconds=time.perf_counter() - ts)
+        ctx.log(name, f"done in {done[name].seconds:.1f} s")
+    return Result(problem, done, status, error, time.perf_counter() - t0)

@@ -1,0 +1,144 @@
+"""Problem files: TOML in engineering units, validated into frozen dataclasses.
+
+A problem file has these top-level tables (every one but ``[sizing]`` optional)::
+
+    [problem]            title, description, notes (free text for the report)
+    [sizing]             envelope + flywheel requirement        (dfwopt.sizing.SizingSpec)
+    [drilling]           BHA and bits, Tables 5.1-5.2           (dfwopt.drillstring.Drilling)
+    [amb]                magnetic-bearing loop, Table 5.7       (dfwopt.amb.spec.AMBSpec)
+    [ppmd]               proof-mass-damper search               (dfwopt.ppmd.PPMDSpec)
+    [apmd]               flywheels as active proof masses       (dfwopt.apmd.APMDSpec)
+
+Values may carry units ("9 in", "30 kpsi", "1 kWh", "30000 rpm"); bare numbers are SI. Every
+mistake is a :class:`~dfwopt.errors.ProblemError` (``FILE: key.path: reason``, exit 2).
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+import difflib
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ._data import shipped
+from .drillstring.params import Drilling
+from .errors import ProblemError
+from .schema import build, opt
+from .sizing import SizingSpec
+
+__all__ = ["Problem", "load_problem", "parse_problem", "shipped_problems"]
+
+
+@dataclass(frozen=True)
+class Meta:
+    """The ``[problem]`` table: text for the report."""
+
+    title: str = opt("", doc="one-line title")
+    description: str = opt("", doc="what the design is for")
+    notes: str = opt("", doc="assumptions worth stating in the report")
+
+
+def _optional_sections() -> dict[str, type]:
+    """Stage sections whose modules may be absent in a partial install."""
+    out = {}
+    try:
+        from .amb.spec import AMBSpec
+        out["amb"] = AMBSpec
+    except ImportError:  # pragma: no cover - stage not built
+        pass
+    try:
+        from .ppmd import PPMDSpec
+        out["ppmd"] = PPMDSpec
+    except ImportError:  # pragma: no cover
+        pass
+    try:
+        from .apmd import APMDSpec
+        out["apmd"] = APMDSpec
+    except ImportError:  # pragma: no cover
+        pass
+    return out
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A validated problem. ``raw`` keeps the file's table so that :meth:`updated` can change a
+    value (in engineering units) and validate again."""
+
+    name: str
+    path: str
+    meta: Meta
+    sizing: SizingSpec
+    drilling: Drilling
+    amb: Any = None
+    ppmd: Any = None
+    apmd: Any = None
+    raw: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
+
+    def updated(self, changes: dict[str, Any]) -> "Problem":
+        """A copy with dotted keys changed, e.g. ``{"sizing.flywheel.energy": "1.5 kWh"}``;
+        validated like a file (raises ProblemError)."""
+        raw = copy.deepcopy(self.raw)
+        for dotted, value in changes.items():
+            node = raw
+            parts = dotted.split(".")
+            for p in parts[:-1]:
+                node = node.setdefault(p, {})
+                if not isinstance(node, dict):
+                    raise ProblemError(self.path, dotted, f"{p!r} is not a table")
+            node[parts[-1]] = value
+        return parse_problem(raw, self.path, self.name)
+
+
+def parse_problem(data: dict, file: str = "<input>", name: str | None = None) -> Problem:
+    """Validate a TOML table already read into ``data``."""
+    sections = {"problem": Meta, "sizing": SizingSpec, "drilling": Drilling,
+                **_optional_sections()}
+    if not isinstance(data, dict):
+        raise ProblemError(file, "<root>", "expected a table")
+    for k in data:
+        if k not in sections:
+            hint = difflib.get_close_matches(k, list(sections), n=1)
+            extra = f" (did you mean {hint[0]!r}?)" if hint else ""
+            raise ProblemError(file, k, f"unknown section{extra}; known sections: "
+                               + ", ".join(sections))
+    if "sizing" not in data:
+        raise ProblemError(file, "sizing", "missing required section")
+    built = {k: build(cls, data.get(k, {}) if k in ("problem", "drilling") else data[k], file, k)
+             for k, cls in sections.items() if k in data or k in ("problem", "drilling")}
+    return Problem(name=name or Path(file).stem, path=str(file), meta=built["problem"],
+                   sizing=built["sizing"], drilling=built["drilling"], amb=built.get("amb"),
+                   ppmd=built.get("ppmd"), apmd=built.get("apmd"), raw=copy.deepcopy(data))
+
+
+def shipped_problems() -> dict[str, Path]:
+    """Name -> path of the problems shipped with the package."""
+    return shipped("problems")
+
+
+def load_problem(name_or_path: str | Path) -> Problem:
+    """Load a shipped problem by name (``"flywheel_1kwh"``) or a TOML file by path."""
+    s = str(name_or_path)
+    p = Path(s)
+    known = shipped_problems()
+    if p.suffix == ".toml" or p.exists() or "/" in s:
+        if not p.is_file():
+            raise ProblemError(s, "<file>", "no such file")
+        path, name = p, p.stem
+    elif s in known:
+        path, name = known[s], s
+    else:
+        hint = difflib.get_close_matches(s, list(known), n=1)
+        extra = f" (did you mean {hint[0]!r}?)" if hint else ""
+        raise ProblemError(s, "<name>", f"no such problem{extra}; shipped problems: "
+                           + ", ".join(known) + " (or give a path to a .toml file)")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ProblemError(str(path), "<file>", f"cannot read: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ProblemError(str(path), "<toml>", f"not valid TOML: {exc}") from None
+    return parse_problem(data, str(path), name)

@@ -1,0 +1,78 @@
+"""Recording: results to disk without half-written files, and progress on stderr.
+
+Every file is written to a temporary name in the target directory and renamed into place
+(``os.replace`` is atomic on POSIX), so an interrupted run never leaves a truncated
+``result.json``. Progress and logs go to stderr only, so ``--json`` keeps stdout clean.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["atomic_write", "write_json", "jsonable", "Log"]
+
+
+def atomic_write(path: Path, data: str | bytes) -> Path:
+    """Write ``data`` to ``path`` via a temporary file and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    mode = "wb" if isinstance(data, bytes) else "w"
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, mode, **({} if mode == "wb" else {"encoding": "utf-8"})) as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
+
+
+def jsonable(obj):
+    """Plain JSON types: numpy scalars/arrays to Python, non-finite floats to None."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def write_json(path: Path, obj) -> Path:
+    return atomic_write(path, json.dumps(jsonable(obj), indent=2) + "\n")
+
+
+class Log:
+    """Stage-prefixed progress lines on stderr (silent when ``enabled`` is False)."""
+
+    def __init__(self, enabled: bool = True, stream=None):
+        self.enabled = enabled
+        self.stream = stream or sys.stderr
+        self.t0 = time.perf_counter()
+
+    def __call__(self, stage: str, msg: str) -> None:
+        if self.enabled:
+            dt = time.perf_counter() - self.t0
+            print(f"[{dt:7.1f} s] {stage:>8}: {msg}", file=self.stream, flush=True)

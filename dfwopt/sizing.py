@@ -1,0 +1,479 @@
+"""Sizing stage: containment vessels and flywheel rotor as one CasADi NLP (seed sec 2.2, a-e).
+
+Decision variables (scaled to order one)
+    t_out, t_in     wall thickness of the outer / inner container        [m]
+    r_o, r_i        outer / inner radius of the rotor                    [m]
+    length          rotor length                                         [m]
+    w_max           maximum spin speed (w_min = w_max / speed_ratio)     [rad/s]
+
+Objective (problem key ``sizing.flywheel.objective``)
+    "length"   minimise the rotor length, i.e. the axial room the module takes in the BHA
+               (default; with the seed's envelope this reproduces Table 5.6: the rotor fills the
+               annulus between the gaps and spins at the speed cap);
+    "mass"     minimise the rotor mass (pushes toward a thin ring as long as allowed).
+
+Constraints (each labelled; the result reports value, bound, slack and multiplier)
+    outer_wall      t_out >= P (D_bha - 2 t_out) / (2 sigma)    eq 2.1 on the outer container
+    inner_wall      t_in  >= P D_bore / (2 sigma)               eq 2.1 on the inner container
+    outer_gap       r_o <= D_bha/2 - t_out - gap_out            room for AMB stators / motor
+    inner_gap       r_i >= D_bore/2 + t_in + gap_in
+    rotor_wall      r_o - r_i >= min_wall
+    hoop_stress     sigma_theta(r_i, w_max) <= sigma_hoop_allow eq 2.2
+    fatigue         (S_a/S_e)^2 + (S_m/S_y)^2 <= 1/FOS^2        eq 2.4 over w_min..w_max
+    energy          J_p (w_max^2 - w_min^2)/2 >= E_req          eq 2.3
+    length          L <= L_max
+    speed           w_max <= w_cap
+
+When IPOPT finds no feasible point, :func:`diagnose_infeasibility` names the constraints to
+relax and by how much (exit 3).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from . import flywheel as fw
+from . import vessel
+from .errors import InfeasibleError, Violation
+from .materials import CATALOGUE, Material, get_material
+from .schema import opt, q
+from .verify import Check, Verdict
+
+__all__ = ["Envelope", "FlywheelSpec", "SizingSpec", "ConstraintReport", "FlywheelDesign",
+           "Container", "SizingResult", "size", "evaluate_constraints", "diagnose_infeasibility",
+           "verify_sizing", "CONSTRAINTS"]
+
+IN = 0.0254
+
+
+# ----------------------------------------------------------------------------- problem section
+@dataclass(frozen=True)
+class Envelope:
+    """The BHA envelope and the downhole conditions (procedure steps a-b)."""
+
+    bha_outer_diameter: float = q("m", doc="BHA (outer container) outer diameter")
+    mud_bore_diameter: float = q("m", doc="mud bore (inner container) inner diameter")
+    max_pressure: float = q("Pa", doc="maximum downhole pressure P_max")
+    vessel_allowable_stress: float = q("Pa", doc="allowable container wall stress")
+    outer_gap: float = q("m", ge=0.0, doc="radial gap rotor OD to outer container ID")
+    inner_gap: float = q("m", ge=0.0, doc="radial gap inner container OD to rotor ID")
+    max_length: float = q("m", doc="longest rotor the BHA module can take")
+
+    def _check(self):
+        if self.mud_bore_diameter >= self.bha_outer_diameter:
+            return [("mud_bore_diameter", "must be smaller than bha_outer_diameter")]
+        return []
+
+
+@dataclass(frozen=True)
+class FlywheelSpec:
+    """The rotor requirement (procedure steps c-e)."""
+
+    energy: float = q("J", doc="usable energy between w_min and w_max")
+    max_speed: float = q("rad/s", doc="speed cap (motor, AMB, rotordynamics)")
+    material: str | Material = opt("aisi_4340", doc="catalogue name or inline table")
+    speed_ratio: float = q("1", 3.0, gt=1.0, doc="w_max / w_min (seed: 3)")
+    fos: float = q("1", 1.5, ge=1.0, doc="fatigue factor of safety (eq 2.4)")
+    hoop_stress_allowable: float | None = q("Pa", None, doc="default S_y / fos")
+    min_wall: float = q("m", 0.25 * IN, doc="minimum radial wall of the rotor")
+    objective: str = opt("length", doc="'length' or 'mass'")
+    load_power: float = q("W", 500.0, doc="tool power draw for the discharge verification")
+    loss_power: float = q("W", 0.0, ge=0.0, doc="parasitic losses during discharge")
+    unbalance_eccentricity: float = q("m", 5e-6, ge=0.0, doc="mass-centre offset (Table 5.6)")
+
+    def _check(self):
+        if self.objective not in ("length", "mass"):
+            return [("objective", f"must be 'length' or 'mass', got {self.objective!r}")]
+        if isinstance(self.material, str) and self.material not in CATALOGUE:
+            try:
+                get_material(self.material)
+            except KeyError as exc:
+                return [("material", str(exc).strip('"'))]
+        return []
+
+    @property
+    def material_data(self) -> Material:
+        return get_material(self.material) if isinstance(self.material, str) else self.material
+
+    @property
+    def hoop_allowable(self) -> float:
+        """Allowable peak hoop stress [Pa]: the key if given, else S_y / FOS."""
+        return self.hoop_stress_allowable or self.material_data.yield_strength / self.fos
+
+
+@dataclass(frozen=True)
+class SizingSpec:
+    """The ``[sizing]`` section: envelope + flywheel requirement."""
+
+    envelope: Envelope = opt(doc="BHA envelope")
+    flywheel: FlywheelSpec = opt(doc="rotor requirement")
+    solver_tolerance: float = q("1", 1e-10, doc="IPOPT tol")
+
+
+# ----------------------------------------------------------------------------- results
+@dataclass(frozen=True)
+class ConstraintReport:
+    """One labelled constraint of the NLP at the solution, in physical units."""
+
+    name: str
+    value: float        #: the constrained quantity, in `unit`
+    bound: float        #: its bound, in `unit`
+    sense: str          #: "<=" or ">="
+    unit: str
+    multiplier: float   #: |Lagrange multiplier| of the scaled constraint
+    binding: bool
+
+    @property
+    def slack(self) -> float:
+        return self.bound - self.value if self.sense == "<=" else self.value - self.bound
+
+    def to_dict(self) -> dict:
+        u = self.unit
+        return {"name": self.name, f"value_{u}": self.value, f"bound_{u}": self.bound,
+                "sense": self.sense, f"slack_{u}": self.slack, "multiplier": self.multiplier,
+                "binding": self.binding}
+
+
+@dataclass(frozen=True)
+class Container:
+    """A containment pipe (SI)."""
+
+    outer_diameter: float
+    inner_diameter: float
+
+    @property
+    def thickness(self) -> float:
+        return (self.outer_diameter - self.inner_diameter) / 2
+
+    def to_dict(self) -> dict:
+        return {"outer_diameter_m": self.outer_diameter, "inner_diameter_m": self.inner_diameter,
+                "wall_thickness_m": self.thickness}
+
+
+@dataclass(frozen=True)
+class FlywheelDesign:
+    """A sized rotor (SI)."""
+
+    outer_radius: float
+    inner_radius: float
+    length: float
+    max_speed: float
+    min_speed: float
+    material: Material
+    unbalance_eccentricity: float
+    fos_required: float
+    hoop_allowable: float
+
+    @property
+    def mass(self) -> float:
+        return fw.mass(self.inner_radius, self.outer_radius, self.length, self.material.density)
+
+    @property
+    def polar_inertia(self) -> float:
+        return fw.polar_inertia(self.inner_radius, self.outer_radius, self.length,
+                                self.material.density)
+
+    @property
+    def transverse_inertia(self) -> float:
+        return fw.transverse_inertia(self.inner_radius, self.outer_radius, self.length,
+                                     self.material.density)
+
+    @property
+    def energy(self) -> float:
+        return fw.stored_energy(self.polar_inertia, self.max_speed, self.min_speed)
+
+    def peak_hoop_stress(self, speed=None) -> float:
+        m = self.material
+        return fw.peak_hoop_stress(self.inner_radius, self.outer_radius, m.density,
+                                   m.poisson_ratio, self.max_speed if speed is None else speed)
+
+    def peak_radial_stress(self, speed=None) -> float:
+        m = self.material
+        return fw.peak_radial_stress(self.inner_radius, self.outer_radius, m.density,
+                                     m.poisson_ratio, self.max_speed if speed is None else speed)
+
+    @property
+    def fatigue_fos(self) -> float:
+        m = self.material
+        return fw.fatigue_fos(self.peak_hoop_stress(), self.max_speed / self.min_speed,
+                              m.endurance_strength, m.yield_strength)
+
+    def stress_profile(self, n: int = 101):
+        """(r, sigma_theta, sigma_r) across the rotor wall at w_max [m, Pa, Pa]."""
+        m = self.material
+        r = np.linspace(self.inner_radius, self.outer_radius, n)
+        args = (self.inner_radius, self.outer_radius, m.density, m.poisson_ratio, self.max_speed)
+        return r, fw.hoop_stress(r, *args), fw.radial_stress(r, *args)
+
+    def to_dict(self) -> dict:
+        rpm = 60 / (2 * math.pi)
+        return {
+            "outer_diameter_m": 2 * self.outer_radius, "inner_diameter_m": 2 * self.inner_radius,
+            "length_m": self.length, "mass_kg": self.mass, "material": self.material.name,
+            "density_kg_per_m3": self.material.density,
+            "max_speed_rpm": self.max_speed * rpm, "min_speed_rpm": self.min_speed * rpm,
+            "energy_j": self.energy, "polar_inertia_kg_m2": self.polar_inertia,
+            "transverse_inertia_kg_m2": self.transverse_inertia,
+            "peak_hoop_stress_pa": self.peak_hoop_stress(),
+            "peak_radial_stress_pa": self.peak_radial_stress(),
+            "hoop_stress_allowable_pa": self.hoop_allowable,
+            "fatigue_fos": self.fatigue_fos, "fatigue_fos_required": self.fos_required,
+            "unbalance_eccentricity_m": self.unbalance_eccentricity,
+        }
+
+
+@dataclass(frozen=True)
+class SizingResult:
+    """The sizing NLP's answer, with every constraint's report."""
+
+    flywheel: FlywheelDesign
+    outer_container: Container
+    inner_container: Container
+    constraints: tuple[ConstraintReport, ...]
+    objective: str
+    solver_status: str
+    iterations: int
+
+    @property
+    def binding(self) -> list[str]:
+        return [c.name for c in self.constraints if c.binding]
+
+    @property
+    def x(self) -> np.ndarray:
+        """The decision vector (t_out, t_in, r_o, r_i, length, w_max) in SI."""
+        f = self.flywheel
+        return np.array([self.outer_container.thickness, self.inner_container.thickness,
+                         f.outer_radius, f.inner_radius, f.length, f.max_speed])
+
+    def to_dict(self) -> dict:
+        return {"objective": self.objective, "solver_status": self.solver_status,
+                "iterations": self.iterations, "flywheel": self.flywheel.to_dict(),
+                "outer_container": self.outer_container.to_dict(),
+                "inner_container": self.inner_container.to_dict(),
+                "binding_constraints": self.binding,
+                "constraints": [c.to_dict() for c in self.constraints]}
+
+
+# ----------------------------------------------------------------------------- the model
+#: (name, unit suffix) of every constraint, in the order of the module docstring
+CONSTRAINTS = (("outer_wall", "m"), ("inner_wall", "m"), ("outer_gap", "m"), ("inner_gap", "m"),
+               ("rotor_wall", "m"), ("hoop_stress", "pa"), ("fatigue", "1"), ("energy", "j"),
+               ("length", "m"), ("speed", "rad_per_s"))
+_UNITS = dict(CONSTRAINTS)
+_VARS = ("t_out", "t_in", "r_o", "r_i", "length", "w_max")
+
+
+def _constraint_terms(x, spec: SizingSpec):
+    """Each constraint as (name, lhs, sense, rhs) in physical units, at
+    x = (t_out, t_in, r_o, r_i, length, w_max). Works on floats and CasADi symbols alike."""
+    env, fl = spec.envelope, spec.flywheel
+    mat = fl.material_data
+    t_o, t_i, r_o, r_i, L, w = x
+    P, sig = env.max_pressure, env.vessel_allowable_stress
+    s_max = fw.peak_hoop_stress(r_i, r_o, mat.density, mat.poisson_ratio, w)
+    sa, sm = fw.fatigue_stresses(s_max, fl.speed_ratio)
+    fat = (sa / mat.endurance_strength) ** 2 + (sm / mat.yield_strength) ** 2
+    jp = fw.polar_inertia(r_i, r_o, L, mat.density)
+    return (
+        ("outer_wall", t_o, ">=", P * (env.bha_outer_diameter - 2 * t_o) / (2 * sig)),
+        ("inner_wall", t_i, ">=", P * env.mud_bore_diameter / (2 * sig)),
+        ("outer_gap", r_o, "<=", env.bha_outer_diameter / 2 - t_o - env.outer_gap),
+        ("inner_gap", r_i, ">=", env.mud_bore_diameter / 2 + t_i + env.inner_gap),
+        ("rotor_wall", r_o - r_i, ">=", fl.min_wall),
+        ("hoop_stress", s_max, "<=", fl.hoop_allowable),
+        ("fatigue", fat, "<=", 1.0 / fl.fos**2),
+        ("energy", fw.stored_energy(jp, w, w / fl.speed_ratio), ">=", fl.energy),
+        ("length", L, "<=", env.max_length),
+        ("speed", w, "<=", fl.max_speed),
+    )
+
+
+def _scales(spec: SizingSpec):
+    """Scales that make every variable and constraint of order one."""
+    env, fl = spec.envelope, spec.flywheel
+    d = env.bha_outer_diameter
+    x_scale = np.array([0.1 * d, 0.1 * d, 0.5 * d, 0.5 * d, env.max_length, fl.max_speed])
+    c_scale = {"outer_wall": 0.1 * d, "inner_wall": 0.1 * d, "outer_gap": 0.5 * d,
+               "inner_gap": 0.5 * d, "rotor_wall": 0.5 * d, "hoop_stress": fl.hoop_allowable,
+               "fatigue": 1.0 / fl.fos**2, "energy": fl.energy, "length": env.max_length,
+               "speed": fl.max_speed}
+    return x_scale, c_scale
+
+
+def _initial_guess(spec: SizingSpec) -> np.ndarray:
+    env, fl = spec.envelope, spec.flywheel
+    _, _, t_o = vessel.outer_container(env.bha_outer_diameter, env.max_pressure,
+                                       env.vessel_allowable_stress)
+    _, _, t_i = vessel.inner_container(env.mud_bore_diameter, env.max_pressure,
+                                       env.vessel_allowable_stress)
+    r_o = env.bha_outer_diameter / 2 - t_o - env.outer_gap
+    r_i = env.mud_bore_diameter / 2 + t_i + env.inner_gap
+    if r_o - r_i < fl.min_wall:
+        r_o = r_i + fl.min_wall
+    return np.array([t_o, t_i, r_o, r_i, 0.5 * env.max_length, 0.7 * fl.max_speed])
+
+
+def _solve(spec: SizingSpec, elastic: tuple[str, ...] = ()):
+    """Build and solve the NLP. Constraints named in ``elastic`` get a non-negative slack and
+    the objective becomes the sum of those slacks (a phase-1 problem)."""
+    x_scale, c_scale = _scales(spec)
+    opti = ca.Opti()
+    z = {n: opti.variable() for n in _VARS}            # scaled decision variables, order one
+    x = [z[n] * s for n, s in zip(_VARS, x_scale)]
+    for n in _VARS:
+        opti.subject_to(opti.bounded(1e-3, z[n], 10.0))
+    handles, slacks = {}, {}
+    for name, lhs, sense, rhs in _constraint_terms(x, spec):
+        g = ((lhs - rhs) if sense == "<=" else (rhs - lhs)) / c_scale[name]
+        if name in elastic:
+            slacks[name] = opti.variable()
+            opti.subject_to(slacks[name] >= 0)
+            con = g <= slacks[name]
+        else:
+            con = g <= 0
+        opti.subject_to(con)
+        handles[name] = con
+    fl = spec.flywheel
+    if slacks:
+        opti.minimize(sum(slacks.values()))
+    elif fl.objective == "length":
+        opti.minimize(z["length"])
+    else:
+        env = spec.envelope
+        m_ref = fl.material_data.density * env.bha_outer_diameter**2 * env.max_length
+        opti.minimize(fw.mass(x[3], x[2], x[4], fl.material_data.density) / m_ref)
+    for n, v, s in zip(_VARS, _initial_guess(spec), x_scale):
+        opti.set_initial(z[n], v / s)
+    opti.solver("ipopt", {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                          "ipopt.tol": spec.solver_tolerance, "ipopt.max_iter": 500,
+                          # honour bounds and constraints exactly instead of relaxing them
+                          "ipopt.bound_relax_factor": 0.0})
+    try:
+        sol, ok = opti.solve(), True
+    except RuntimeError:
+        sol, ok = opti.debug, False
+    stats = opti.stats()
+    xv = np.array([float(sol.value(z[n])) for n in _VARS]) * x_scale
+    duals = {n: abs(float(sol.value(opti.dual(h)))) for n, h in handles.items()}
+    sl = {n: float(sol.value(s)) for n, s in slacks.items()}
+    return ok, str(stats.get("return_status", "?")), int(stats.get("iter_count", 0)), xv, \
+        duals, sl
+
+
+def evaluate_constraints(x, spec: SizingSpec, duals=None, mult_tol=1e-6):
+    """Re-evaluate every constraint at ``x = (t_out, t_in, r_o, r_i, length, w_max)`` [SI] with
+    plain floats. A constraint binds when its slack is below 1e-5 of its scale and (if
+    multipliers are given) its multiplier is non-zero. Returns a tuple of ConstraintReport."""
+    _, c_scale = _scales(spec)
+    out = []
+    for name, lhs, sense, rhs in _constraint_terms([float(v) for v in x], spec):
+        mult = (duals or {}).get(name, 0.0)
+        slack = (rhs - lhs) if sense == "<=" else (lhs - rhs)
+        binding = abs(slack) <= 1e-5 * c_scale[name] and (duals is None or mult > mult_tol)
+        out.append(ConstraintReport(name, float(lhs), float(rhs), sense, _UNITS[name],
+                                    float(mult), bool(binding)))
+    return tuple(out)
+
+
+def _feasible(reports, spec: SizingSpec, rtol: float = 1e-6) -> bool:
+    _, c_scale = _scales(spec)
+    return all(r.slack >= -rtol * c_scale[r.name] for r in reports)
+
+
+def diagnose_infeasibility(spec: SizingSpec, status: str = "") -> list[Violation]:
+    """Name the constraints that make the sizing NLP infeasible, and by how much.
+
+    For each constraint in turn, an elastic NLP relaxes that constraint alone (one non-negative
+    slack, minimised) with every other constraint held. A constraint whose relaxation restores
+    feasibility is reported with the least relaxation in its own unit (e.g. "energy violated by
+    1.2e6 j": that much less energy is the most that fits; "length violated by 0.9 m": the
+    rotor must be that much longer). If no single relaxation helps, the non-zero slacks of the
+    all-constraints elastic problem are reported.
+    """
+    _, c_scale = _scales(spec)
+    out = []
+    for name, unit in CONSTRAINTS:
+        ok, _, _, xe, _, slack = _solve(spec, elastic=(name,))
+        reports = evaluate_constraints(xe, spec)
+        others = [r for r in reports if r.name != name]
+        if ok and _feasible(others, spec) and slack[name] > 1e-7:
+            r = next(r for r in reports if r.name == name)
+            out.append(Violation(name, slack[name] * c_scale[name], unit,
+                                 f"best reachable {r.value:.6g} {unit}, required {r.sense} "
+                                 f"{r.bound:.6g} {unit}"))
+    if out:
+        return out
+    _, _, _, _, _, slack = _solve(spec, elastic=tuple(n for n, _ in CONSTRAINTS))
+    out = [Violation(n, v * c_scale[n], _UNITS[n], "all-constraint elastic solution")
+           for n, v in slack.items() if v > 1e-7]
+    return out or [Violation("solver", 0.0, "1", f"IPOPT: {status}")]
+
+
+def size(spec: SizingSpec) -> SizingResult:
+    """Solve the sizing NLP.
+
+    Raises
+    ------
+    InfeasibleError
+        Naming the constraints to relax and by how much (:func:`diagnose_infeasibility`).
+    """
+    ok, status, iters, x, duals, _ = _solve(spec)
+    reports = evaluate_constraints(x, spec, duals)
+    if not (ok and _feasible(reports, spec)):
+        raise InfeasibleError("sizing", diagnose_infeasibility(spec, status),
+                              "each amount is how far that one constraint must be relaxed, "
+                              "the others held, for a design to exist")
+    t_o, t_i, r_o, r_i, L, w = x
+    env, fl = spec.envelope, spec.flywheel
+    design = FlywheelDesign(outer_radius=r_o, inner_radius=r_i, length=L, max_speed=w,
+                            min_speed=w / fl.speed_ratio, material=fl.material_data,
+                            unbalance_eccentricity=fl.unbalance_eccentricity,
+                            fos_required=fl.fos, hoop_allowable=fl.hoop_allowable)
+    outer = Container(env.bha_outer_diameter, env.bha_outer_diameter - 2 * t_o)
+    inner = Container(env.mud_bore_diameter + 2 * t_i, env.mud_bore_diameter)
+    return SizingResult(design, outer, inner, reports, fl.objective, status, iters)
+
+
+def verify_sizing(result: SizingResult, spec: SizingSpec, energy_tolerance: float = 0.005):
+    """Time-domain verification of a sized rotor: the discharge from w_max to w_min under the
+    tool's power draw (:func:`dfwopt.flywheel.discharge`).
+
+    Checks: the discharge reaches w_min; the energy delivered to the load is at least the
+    requirement less ``energy_tolerance`` (0.5 %); the integrated kinetic-energy drop matches
+    eq 2.3 to the same tolerance; the peak hoop stress along the discharge (at its start, the
+    highest speed) is within the allowable; the fatigue factor of safety of the cycle actually
+    run is at least the required FOS; the container walls hold the pressure (eq 2.1). The
+    stress/FOS/wall checks allow a relative 1e-6 for the NLP's convergence tolerance.
+
+    Returns
+    -------
+    (Verdict, Discharge)
+    """
+    fl, env = result.flywheel, spec.envelope
+    d = fw.discharge(fl.polar_inertia, fl.max_speed, fl.min_speed, spec.flywheel.load_power,
+                     spec.flywheel.loss_power)
+    e_req = spec.flywheel.energy
+    w_hi, w_lo = float(np.max(d.speed)), float(np.min(d.speed))
+    s_peak = fl.peak_hoop_stress(w_hi)
+    fos_run = fw.fatigue_fos(s_peak, w_hi / w_lo, fl.material.endurance_strength,
+                             fl.material.yield_strength)
+    P, sig = env.max_pressure, env.vessel_allowable_stress
+    oc, ic = result.outer_container, result.inner_container
+    checks = (
+        Check("reached_min_speed", float(d.reached_min_speed), 1.0, "1", ">=", "discharge"),
+        Check("delivered_energy", d.delivered_energy, e_req * (1 - energy_tolerance), "j",
+              ">=", "discharge"),
+        Check("energy_balance_error", abs(d.kinetic_energy_drop - fl.energy) / fl.energy,
+              energy_tolerance, "1", "<=", "discharge"),
+        Check("peak_hoop_stress", s_peak, fl.hoop_allowable * (1 + 1e-6), "pa", "<=",
+              "discharge"),
+        Check("fatigue_fos", fos_run, fl.fos_required * (1 - 1e-6), "1", ">=", "discharge"),
+        Check("outer_container_stress", P * oc.inner_diameter / (2 * oc.thickness),
+              sig * (1 + 1e-6), "pa", "<=", "pressure"),
+        Check("inner_container_stress", P * ic.inner_diameter / (2 * ic.thickness),
+              sig * (1 + 1e-6), "pa", "<=", "pressure"),
+    )
+    return Verdict("sizing", "nlp_optimum", checks), d
