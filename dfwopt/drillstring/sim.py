@@ -1,0 +1,426 @@
+"""Nonlinear time-domain simulation of the lumped BHA (seed eqs 3.1-3.32, 5.1), batched.
+
+One call of :func:`simulate` integrates P runs at once (different speeds, formation
+stiffnesses, attachments, initial conditions) in a compiled kernel
+(:mod:`dfwopt.drillstring._kernels`, which documents the integration scheme, the delay
+search and the stick/slip rule).
+
+Model (x downwards = penetration, phi = bit angle; SI units)
+-----------------------------------------------------------
+* Collar axial (3.3, 3.30): ``m x'' = W_0 - WOB + F_ppmd + F_proof`` (with a shock absorber
+  the bit sub carries the bit and the collar feels the absorber force instead of WOB, 5.1).
+  ``m`` includes ``unsprung_mass``.
+* Collar torsion (3.1-3.2, 3.32): ``J phi'' + C_T phi' = K_T (theta_d(t) - phi) - TOB + T_ppmd``
+  with the top-drive angle ``theta_d = w_d t`` (plus the steady lag), ramped from rest for the
+  start-up scenario. ``C_T`` is absolute damping, as printed.
+* PDC bit (3.10-3.19): ``d = n (x_b(t) - x_b(t - t_n))``, ``phi(t) - phi(t - t_n) = 2 pi/n``;
+  WOB = a zeta eps d + a l sigma, TOB = a^2/2 eps d + a^2/2 gamma l sigma mu(phi'); off bottom
+  (d <= 0) both vanish. The surface seen by the blade is the bit's own trajectory one blade
+  pitch earlier (3.10), also after a bounce, as in the seed.
+* Roller-cone bit (3.23-3.27): ``WOB = k_c (x_b - s)`` when ``x_b >= s``, else 0, with the
+  surface ``s = s_0 sin(b phi) + ROP t`` advancing at the ROP of (3.27) (w_d in rad/s);
+  ``TOB = WOB (mu(phi') + sqrt(d/a)) a`` with ``d = 2 pi ROP / w_d`` (3.25-3.26).
+* PPMD (3.29-3.32): sprung mass on k_f, c_f; torsional ring on k_fT, c_fT when either is
+  non-zero (otherwise its inertia J_f rides rigidly with the collar).
+* Shock absorber (5.1): bit sub of mass m_abs on k_abs, c_abs below the collar.
+* Proof masses (APMD stage): ``n_modules`` axial masses on springs/dampers to the collar, each
+  optionally driven by a linear actuator (see :class:`ProofMasses`).
+* Lateral (3.4-3.9, 3.28), when ``lateral`` is given: y, z of the collar on a lateral
+  stiffness/damping (stabilisers), unbalance ``m e_0 phi'^2`` rotating with the collar,
+  wellbore contact ``K_b (r - r_c)`` with sliding friction ``mu_w`` opposing the whirl, and
+  the lateral WOB component ``WOB sin(alpha) e^{i phi}``. The lateral motion is driven by the
+  axial/torsional state and does not feed back into it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from ..schema import q
+from . import _kernels as K
+from .metrics import Metrics
+from .params import BHA, PPMD, PDCBit, RollerConeBit, ShockAbsorber
+
+__all__ = ["Lateral", "LinearActuator", "ProofMasses", "SimResult", "simulate", "steady_state",
+           "default_step", "INITIAL_CONDITIONS"]
+
+INITIAL_CONDITIONS = ("steady", "startup")
+
+
+@dataclass(frozen=True)
+class Lateral:
+    """Lateral degrees of freedom of the lumped collar (seed eqs 3.4-3.9, 3.28; sec 5.3).
+
+    Defaults: the seed's sec 5.3 case (unbalance 435 kg m on 87 t -> e_0 = 5 mm, WOB inclined
+    3 deg, three stabilisers of 600 N s/m); the lateral stiffness, clearance, contact stiffness
+    and wall friction are not given by the seed and are stated assumptions.
+    """
+
+    stiffness: float = q("N/m", 3.5e6, ge=0.0, doc="lateral stiffness of the stabilised collar")
+    damping: float = q("N*s/m", 1800.0, ge=0.0, doc="lateral damping (3 stabilisers x 600)")
+    eccentricity: float = q("m", 5e-3, ge=0.0, doc="mass unbalance eccentricity e_0")
+    clearance: float = q("m", 12.7e-3, doc="radial wellbore clearance r_c")
+    contact_stiffness: float = q("N/m", 1e8, doc="wellbore contact stiffness K_b")
+    wall_friction: float = q("1", 0.3, ge=0.0, doc="sliding friction coefficient mu_w")
+    wob_inclination: float = q("rad", math.radians(3.0), ge=0.0, doc="WOB inclination alpha")
+    whirl_regularisation: float = q("rad/s", 0.05, doc="speed over which sgn(w_c) is smoothed")
+
+
+@dataclass(frozen=True)
+class LinearActuator:
+    """Linear actuator dynamics of each proof-mass module (for the APMD stage).
+
+    With the relative displacement ``r = x_pm - x`` and velocity ``r'`` as inputs,
+    ``z' = A z + B [r, r']`` and the force on the proof mass (its reaction on the collar) is
+    ``u = sat(C z + D [r, r'], force_limit)``. Shapes broadcast to (P, M, na, na), (P, M, na, 2),
+    (P, M, na), (P, M, 2); ``na`` may be 0 (a static law ``u = D [r, r']``). An AMB PD loop with
+    power amplifier and sensor is such a system before saturation.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    force_limit: float | np.ndarray = math.inf
+
+
+@dataclass(frozen=True)
+class ProofMasses:
+    """Generic axial proof masses on spring-dampers to the collar (APMD stage, sec 5.5).
+
+    ``mass``, ``stiffness``, ``damping``: arrays of shape (M,) (the same modules in every run)
+    or (P, M). ``actuator``: optional :class:`LinearActuator` adding a force between each
+    module and the collar; its states are integrated with the rest.
+    """
+
+    mass: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    actuator: LinearActuator | None = None
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """Histories and metrics of a batch of P runs. Histories are (P, T) arrays sampled at
+    ``t`` (T,); after a run diverged its histories hold NaN. Units SI: m, m/s, rad, rad/s,
+    N, N m, m/s^2."""
+
+    t: np.ndarray
+    axial_position: np.ndarray
+    axial_velocity: np.ndarray
+    bit_angle: np.ndarray
+    bit_speed: np.ndarray
+    depth_of_cut: np.ndarray
+    wob: np.ndarray
+    tob: np.ndarray
+    bha_acceleration: np.ndarray
+    bit_position: np.ndarray
+    lateral_y: np.ndarray
+    lateral_z: np.ndarray
+    proof_mass_displacement: np.ndarray | None
+    diverged: np.ndarray
+    status: np.ndarray
+    metrics: Metrics
+    dt: float
+    speed_rad_s: np.ndarray
+    formation_stiffness_n_per_m: np.ndarray
+    initial: tuple[str, ...] = field(default_factory=tuple)
+
+    STATUS_TEXT = {K.STATUS_OK: "ok", K.STATUS_BLOWUP: "blew up (non-finite or |v| > 50 m/s)",
+                   K.STATUS_HISTORY: "delay longer than the history buffer (max_delay)",
+                   K.STATUS_FAST: "bit speed so high that the blade delay is under two steps"}
+
+    def status_text(self, i: int) -> str:
+        return self.STATUS_TEXT[int(self.status[i])]
+
+
+def steady_state(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s: float,
+                 formation_stiffness: float | None = None, unsprung_mass: float = 0.0) -> dict:
+    """Steady drilling state at top-drive speed ``speed_rad_s`` [rad/s].
+
+    PDC: WOB = W_0 gives the depth of cut per revolution ``d = (W_0 - a l sigma)/(a zeta eps)``
+    (3.13-3.17) and the ROP ``d w_d / (2 pi)``. Roller cone: ROP from (3.27), static
+    penetration W_0/k_c. Returns a dict with ``depth_of_cut_m``, ``rop_m_per_s``, ``wob_n``,
+    ``tob_n_m`` and ``drive_lag_rad`` (the drill-pipe wind-up K_T^-1 (C_T w_d + TOB)).
+    """
+    w = float(speed_rad_s)
+    if isinstance(bit, PDCBit):
+        b = bit if formation_stiffness is None else bit.with_stiffness(formation_stiffness)
+        wc = b.radius * b.cutting_force_inclination * b.epsilon
+        if bha.static_load <= b.friction_wob:
+            raise ValueError(f"bha.static_load {bha.static_load:g} N must exceed the frictional "
+                             f"WOB a l sigma = {b.friction_wob:g} N for the bit to drill")
+        d = (bha.static_load - b.friction_wob) / wc
+        mu = _mu(w, b.friction_coefficient, b.friction_law == "coulomb")
+        tob = 0.5 * b.radius**2 * b.epsilon * d + 0.5 * b.radius**2 * b.wearflat_orientation * \
+            b.wearflat_length * b.contact_stress * mu
+        rop = d * w / (2 * math.pi)
+    else:
+        rop = max(bit.rop(bha.static_load, w), 0.0)
+        d = 2 * math.pi * rop / w
+        kc = bit.formation_stiffness if formation_stiffness is None else formation_stiffness
+        tob = bha.static_load * (_mu(w, bit.friction_coefficient, False) +
+                                 math.sqrt(d / bit.radius)) * bit.radius
+        d = bha.static_load / kc  # static penetration reported as the depth
+    lag = (bha.torsional_damping * w + tob) / bha.torsional_stiffness
+    return {"depth_of_cut_m": d, "rop_m_per_s": rop, "wob_n": bha.static_load, "tob_n_m": tob,
+            "drive_lag_rad": lag}
+
+
+def _mu(w, mu0, coulomb):
+    if coulomb:
+        return mu0 * float(np.sign(w))
+    return mu0 * (math.tanh(w) + 2 * w / (1 + w * w) + 0.01 * w)
+
+
+def default_step(natural_frequency_max: float, dt_max: float = 2e-3, h_omega: float = 0.25) -> float:
+    """Step [s]: ``min(dt_max, h_omega / w_max)``. RK4 is stable to h w = 2.8 and its phase
+    error per period is below 1e-4 at h w = 0.25; the 2 ms cap keeps the blade delay
+    (>= 2 pi/(n w)) many steps long and resolves bit-bounce contact events to a few percent
+    of the ~0.15-0.2 s limit-cycle period."""
+    return min(dt_max, h_omega / natural_frequency_max)
+
+
+def _per_run(value, P, name):
+    if value is None or not isinstance(value, (list, tuple)):
+        return [value] * P
+    if len(value) != P:
+        raise ValueError(f"{name}: expected {P} entries (one per run), got {len(value)}")
+    return list(value)
+
+
+def _broadcast(a, shape, name):
+    try:
+        return np.ascontiguousarray(np.broadcast_to(np.asarray(a, float), shape), dtype=float)
+    except ValueError:
+        raise ValueError(f"{name}: shape {np.shape(a)} does not broadcast to {shape}") from None
+
+
+def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_stiffness=None,
+             ppmd: PPMD | Sequence[PPMD | None] | None = None,
+             shock_absorber: ShockAbsorber | Sequence[ShockAbsorber | None] | None = None,
+             unsprung_mass=0.0, proof_masses: ProofMasses | None = None,
+             initial: str | Sequence[str] = "steady", perturbation_m_per_s=1e-3,
+             ramp_s: float = 2.0, t_end: float = 20.0, dt: float | None = None,
+             record: bool = True, record_dt: float | None = None, window_s: float | None = None,
+             lateral: bool | Lateral = False, max_delay_s: float = 10.0) -> SimResult:
+    """Simulate P drilling runs at once (seed eqs 3.1-3.32, 5.1; see the module docstring).
+
+    Parameters
+    ----------
+    bha, bit : the collar (Table 5.1) and a PDC (Table 5.1) or roller-cone (Table 5.2) bit.
+    speed_rad_s : (P,) top-drive speeds w_d [rad/s].
+    formation_stiffness : (P,) k_c [N/m] per run, overriding the bit's (PDC: scales eps).
+    ppmd, shock_absorber : one attachment for all runs, or a list of P (None = absent).
+    unsprung_mass : scalar or (P,) mass [kg] added rigidly to the collar.
+    proof_masses : :class:`ProofMasses` (APMD), optional.
+    initial : ``"steady"`` (steady drilling state plus an axial velocity kick
+        ``perturbation_m_per_s``) or ``"startup"`` (bit at rest on a flat bottom, W_0 applied
+        at t = 0, top drive ramped linearly from rest to w_d over ``ramp_s``); one for all
+        runs or a list of P.
+    perturbation_m_per_s : scalar or (P,) axial velocity kick of the steady start [m/s].
+    t_end, dt : duration and fixed step [s]; ``dt`` defaults to :func:`default_step` of the
+        fastest natural frequency in the batch.
+    record, record_dt : keep histories, sampled every ``record_dt`` (default ``dt``).
+    window_s : steady window for the metrics (default ``min(5, t_end/2)`` s at the end).
+    lateral : ``True`` or a :class:`Lateral` to add the lateral degrees of freedom.
+    max_delay_s : bound of the history buffer; a run whose blade delay exceeds it (a bit stuck
+        for longer) is stopped with status "history".
+    """
+    w_d = np.atleast_1d(np.asarray(speed_rad_s, float))
+    if w_d.ndim != 1 or w_d.size == 0 or not np.all(np.isfinite(w_d)) or np.any(w_d <= 0):
+        raise ValueError("speed_rad_s: expected a non-empty 1-D array of positive speeds [rad/s]")
+    P = w_d.size
+    is_pdc = isinstance(bit, PDCBit)
+    if not is_pdc and not isinstance(bit, RollerConeBit):
+        raise ValueError(f"bit: expected PDCBit or RollerConeBit, got {type(bit).__name__}")
+    if formation_stiffness is None:
+        kc = np.full(P, bit.k_c if is_pdc else bit.formation_stiffness)
+    else:
+        kc = _broadcast(formation_stiffness, (P,), "formation_stiffness")
+        if np.any(kc <= 0) or not np.all(np.isfinite(kc)):
+            raise ValueError("formation_stiffness: must be positive and finite [N/m]")
+    if t_end <= 0:
+        raise ValueError(f"t_end: must be > 0 s, got {t_end}")
+    ppmds = _per_run(ppmd, P, "ppmd")
+    shocks = _per_run(shock_absorber, P, "shock_absorber")
+    inits = _per_run(initial, P, "initial") if not isinstance(initial, str) else [initial] * P
+    for s in inits:
+        if s not in INITIAL_CONDITIONS:
+            raise ValueError(f"initial: must be one of {INITIAL_CONDITIONS}, got {s!r}")
+    m_extra = _broadcast(unsprung_mass, (P,), "unsprung_mass")
+    if np.any(m_extra < 0):
+        raise ValueError("unsprung_mass: must be >= 0 kg")
+    pert = _broadcast(perturbation_m_per_s, (P,), "perturbation_m_per_s")
+    lat = Lateral() if lateral is True else (lateral or None)
+
+    # ---- proof masses ----------------------------------------------------------------------
+    if proof_masses is not None:
+        pm_m = np.asarray(proof_masses.mass, float)
+        M = pm_m.shape[-1] if pm_m.ndim else 1
+        pm_m = _broadcast(pm_m, (P, M), "proof_masses.mass")
+        pm_k = _broadcast(proof_masses.stiffness, (P, M), "proof_masses.stiffness")
+        pm_c = _broadcast(proof_masses.damping, (P, M), "proof_masses.damping")
+        if np.any(pm_m <= 0) or np.any(pm_k < 0) or np.any(pm_c < 0):
+            raise ValueError("proof_masses: mass must be > 0, stiffness and damping >= 0")
+        act = proof_masses.actuator
+    else:
+        M = 0
+        pm_m = pm_k = pm_c = np.zeros((P, 0))
+        act = None
+    if act is not None:
+        na = np.shape(act.A)[-1]
+        aA = _broadcast(act.A, (P, M, na, na), "actuator.A")
+        aB = _broadcast(act.B, (P, M, na, 2), "actuator.B")
+        aC = _broadcast(act.C, (P, M, na), "actuator.C")
+        aD = _broadcast(act.D, (P, M, 2), "actuator.D")
+        fmax = _broadcast(act.force_limit, (P, M), "actuator.force_limit")
+    else:
+        na = 0
+        aA, aB, aC = np.zeros((P, M, 0, 0)), np.zeros((P, M, 0, 2)), np.zeros((P, M, 0))
+        aD, fmax = np.zeros((P, M, 2)), np.full((P, M), np.inf)
+    NS = K.NS0 + 2 * M + M * na
+
+    # ---- parameters and initial states -----------------------------------------------------
+    par = np.zeros((P, K.NPAR))
+    x0 = np.zeros((P, NS))
+    hist0 = np.zeros((P, 4))
+    stuck0 = np.zeros(P, np.bool_)
+    w_fast = np.sqrt(kc / (bha.mass + m_extra))
+    for p in range(P):
+        pr = par[p]
+        pr[K.P_M] = bha.mass + m_extra[p]
+        pr[K.P_J] = bha.inertia
+        pr[K.P_KT] = bha.torsional_stiffness
+        pr[K.P_CT] = bha.torsional_damping
+        pr[K.P_W0] = bha.static_load
+        pr[K.P_WD] = w_d[p]
+        if is_pdc:
+            b = bit.with_stiffness(kc[p])
+            pr[K.P_BIT] = 0.0
+            pr[K.P_N] = b.n_blades
+            pr[K.P_WC] = b.radius * b.cutting_force_inclination * b.epsilon
+            pr[K.P_TC] = 0.5 * b.radius**2 * b.epsilon
+            pr[K.P_WF] = b.friction_wob
+            pr[K.P_TF] = 0.5 * b.radius**2 * b.wearflat_orientation * b.wearflat_length * \
+                b.contact_stress
+            pr[K.P_MU0] = b.friction_coefficient
+            pr[K.P_COUL] = 1.0 if b.friction_law == "coulomb" else 0.0
+        else:
+            rop = max(bit.rop(bha.static_load, w_d[p]), 0.0)
+            pr[K.P_BIT] = 1.0
+            pr[K.P_N] = 1.0
+            pr[K.P_WC] = kc[p]
+            pr[K.P_S0] = bit.surface_amplitude
+            pr[K.P_B] = bit.surface_lobes
+            pr[K.P_ROP] = rop
+            pr[K.P_DEPTHTQ] = math.sqrt(2 * math.pi * rop / w_d[p] / bit.radius)
+            pr[K.P_A] = bit.radius
+            pr[K.P_MU0] = bit.friction_coefficient
+        f = ppmds[p]
+        if f is not None:
+            if not isinstance(f, PPMD):
+                raise ValueError(f"ppmd[{p}]: expected PPMD or None, got {type(f).__name__}")
+            pr[K.P_HASF], pr[K.P_MF], pr[K.P_KF], pr[K.P_CF] = 1.0, f.mass, f.stiffness, f.damping
+            w_fast[p] = max(w_fast[p], math.sqrt(f.stiffness / f.mass))
+            if f.torsional_stiffness > 0 or f.torsional_damping > 0:
+                if f.inertia <= 0:
+                    raise ValueError(f"ppmd[{p}].inertia: must be > 0 with a torsional spring")
+                pr[K.P_HASFT], pr[K.P_JF] = 1.0, f.inertia
+                pr[K.P_KFT], pr[K.P_CFT] = f.torsional_stiffness, f.torsional_damping
+                w_fast[p] = max(w_fast[p], math.sqrt(f.torsional_stiffness * (1 / f.inertia +
+                                                                             1 / bha.inertia)))
+            else:
+                pr[K.P_J] += f.inertia
+        a = shocks[p]
+        if a is not None:
+            if not isinstance(a, ShockAbsorber):
+                raise ValueError(f"shock_absorber[{p}]: expected ShockAbsorber or None")
+            pr[K.P_HASA], pr[K.P_MA], pr[K.P_KA], pr[K.P_CA] = 1.0, a.mass, a.stiffness, a.damping
+            w_fast[p] = max(w_fast[p], math.sqrt((a.stiffness + kc[p]) / a.mass),
+                            (a.damping / a.mass))
+        if M:
+            w_fast[p] = max(w_fast[p], float(np.max(np.sqrt((pm_k[p] + 0) / pm_m[p]))),
+                            float(np.max(pm_c[p] / pm_m[p])))
+        if lat is not None:
+            pr[K.P_HASL] = 1.0
+            pr[K.P_KL], pr[K.P_CL] = lat.stiffness, lat.damping
+            pr[K.P_E0], pr[K.P_RCL] = lat.eccentricity, lat.clearance
+            pr[K.P_KB], pr[K.P_MUW] = lat.contact_stiffness, lat.wall_friction
+            pr[K.P_SINA], pr[K.P_VREG] = math.sin(lat.wob_inclination), lat.whirl_regularisation
+            w_fast[p] = max(w_fast[p], math.sqrt((lat.contact_stiffness + lat.stiffness) /
+                                                 pr[K.P_M]))
+        # initial state
+        s = x0[p]
+        if inits[p] == "steady":
+            ss = steady_state(bha, bit, w_d[p], kc[p])
+            v0 = ss["rop_m_per_s"]
+            pr[K.P_TH0] = (bha.torsional_damping * w_d[p] + ss["tob_n_m"]) / \
+                bha.torsional_stiffness
+            s[K.S_W] = w_d[p]
+            s[K.S_V] = v0 + pert[p]
+            s[K.S_VF] = s[K.S_VA] = v0
+            xb0 = 0.0
+            if a is not None:
+                s[K.S_XA] = -bha.static_load / a.stiffness if a.stiffness > 0 else 0.0
+                xb0 = s[K.S_XA]
+            if not is_pdc:
+                s[K.S_X] = bha.static_load / kc[p]
+                if a is not None:
+                    s[K.S_X] -= s[K.S_XA]
+                    s[K.S_XA] = bha.static_load / kc[p]
+                    xb0 = s[K.S_XA]
+                else:
+                    xb0 = s[K.S_X]
+            s[K.S_XF] = s[K.S_X]
+            for j in range(M):
+                s[K.NS0 + 2 * j] = s[K.S_X]
+                s[K.NS0 + 2 * j + 1] = v0
+            hist0[p] = (xb0, v0, 0.0, w_d[p])
+        else:  # start-up: at rest on a flat bottom, top drive ramped from rest
+            pr[K.P_RAMP] = ramp_s
+            stuck0[p] = True
+            if a is not None and a.stiffness > 0:
+                s[K.S_X] = bha.static_load / a.stiffness  # absorber preloaded by W_0 ...
+            s[K.S_XF] = s[K.S_X]
+            for j in range(M):
+                s[K.NS0 + 2 * j] = s[K.S_X]
+            # ... the bit just touching a flat bottom at x_b = 0: any earlier blade pass
+            # (older angle) saw the same surface.
+            hist0[p] = (0.0, 0.0, 0.0, w_d[p])
+    if dt is None:
+        dt = default_step(float(np.max(w_fast)))
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"dt: must be a positive step [s], got {dt}")
+    n_steps = int(round(t_end / dt))
+    win = min(5.0, 0.5 * t_end) if window_s is None else float(window_s)
+    if not 0 < win <= t_end:
+        raise ValueError(f"window_s: must be in (0, t_end], got {win}")
+    k_window = max(0, n_steps - int(round(win / dt)))
+    rec_every = 1 if record_dt is None else max(1, int(round(record_dt / dt)))
+    n_rec = n_steps // rec_every + 1 if record else 0
+    L = int(math.ceil(max_delay_s / dt)) + 2
+    rec, acc, status, _ = K.simulate_batch(par, x0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD,
+                                           fmax, float(dt), n_steps, k_window, rec_every,
+                                           max(n_rec, 1), bool(record), stuck0)
+    diverged = status != K.STATUS_OK
+    metrics = Metrics.from_accumulators(acc, diverged, dt, win)
+    t = np.arange(n_rec) * dt * rec_every
+    if not record:
+        empty = np.zeros((P, 0))
+        hist = {c: empty for c in ("x", "v", "phi", "w", "d", "wob", "tob", "acc", "xb", "y", "z")}
+        pmd = None
+    else:
+        names = ("x", "v", "phi", "w", "d", "wob", "tob", "acc", "xb", "y", "z")
+        hist = {nm: rec[:, i, :] for i, nm in enumerate(names)}
+        pmd = rec[:, K.NREC0:K.NREC0 + M, :] if M else None
+    return SimResult(t=t, axial_position=hist["x"], axial_velocity=hist["v"],
+                     bit_angle=hist["phi"], bit_speed=hist["w"], depth_of_cut=hist["d"],
+                     wob=hist["wob"], tob=hist["tob"], bha_acceleration=hist["acc"],
+                     bit_position=hist["xb"], lateral_y=hist["y"], lateral_z=hist["z"],
+                     proof_mass_displacement=pmd, diverged=diverged, status=status,
+                     metrics=metrics, dt=float(dt), speed_rad_s=w_d,
+                     formation_stiffness_n_per_m=kc, initial=tuple(inits))
