@@ -1,0 +1,70 @@
+"""The CLI contract of SPEC.md sec 5: exit codes, --json on stdout alone, no tracebacks."""
+import json
+
+import pytest
+
+
+def test_solve_seed_problem_json_and_files(run_cli, tmp_path):
+    r = run_cli("solve", "flywheel_1kwh", "--json", "--out", tmp_path / "o")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)                      # stdout is the JSON and nothing else
+    f = d["sizing"]["flywheel"]
+    assert f["outer_diameter_m"] == pytest.approx(6.9 * 0.0254, abs=0.05 * 0.0254)
+    for k in ("outer_diameter_m", "inner_diameter_m", "length_m", "mass_kg", "max_speed_rpm",
+              "min_speed_rpm", "energy_j", "polar_inertia_kg_m2", "transverse_inertia_kg_m2",
+              "peak_hoop_stress_pa", "fatigue_fos"):
+        assert isinstance(f[k], float), k
+    assert d["sizing"]["outer_container"]["inner_diameter_m"] == pytest.approx(7.2 * 0.0254)
+    assert d["sizing"]["inner_container"]["outer_diameter_m"] == pytest.approx(3.75 * 0.0254)
+    assert d["verification"]["all_passed"] is True
+    assert d["verification"]["candidates"][0]["passed"] is True
+    on_disk = json.loads((tmp_path / "o" / "result.json").read_text())
+    assert on_disk["sizing"]["flywheel"] == d["sizing"]["flywheel"]
+    assert (tmp_path / "o" / "report.md").read_text().count("Table 5.6") >= 1
+    assert (tmp_path / "o" / "report.html").read_text().count("data:image/png;base64,") >= 2
+    assert (tmp_path / "o" / "stress_distribution.png").stat().st_size > 1000
+    assert not list((tmp_path / "o").glob(".*.tmp"))
+
+
+def test_default_out_dir(run_cli, tmp_path):
+    r = run_cli("solve", "flywheel_1kwh", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "dfwopt-out" / "flywheel_1kwh" / "result.json").exists()
+
+
+@pytest.mark.parametrize("text, key", [
+    ("[sizing]\n", "sizing.envelope"),
+    ('[sizing.envelope]\nbha_outer_diameter = "9 kg"\n', "sizing.envelope.bha_outer_diameter"),
+    ("[sizing\n", "<toml>"),
+])
+def test_bad_input_exits_2_with_one_line_and_no_traceback(run_cli, tmp_path, text, key):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    r = run_cli("solve", f)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    assert r.stderr.strip().splitlines()[-1].startswith(f"error: {f}: {key}: ")
+
+
+def test_infeasible_exits_3_naming_constraints(run_cli, tmp_path):
+    src = (__import__("dfwopt.problem", fromlist=["x"]).shipped_problems()["flywheel_1kwh"]
+           .read_text().replace('energy = "1 kWh"', 'energy = "3 kWh"')
+           .replace('max_length = "12 ft"', 'max_length = "6 ft"'))
+    f = tmp_path / "big.toml"
+    f.write_text(src)
+    r = run_cli("solve", f, "--json")
+    assert r.returncode == 3
+    assert "Traceback" not in r.stderr
+    assert "energy violated by" in r.stderr and "length violated by" in r.stderr
+    d = json.loads(r.stdout)
+    assert d["status"] == "infeasible"
+    assert {v["constraint"] for v in d["error"]["violations"]} >= {"energy", "length"}
+
+
+def test_list_and_show(run_cli):
+    r = run_cli("list")
+    assert r.returncode == 0 and "flywheel_1kwh" in r.stdout and "flywheel_2kwh" in r.stdout
+    r = run_cli("show", "flywheel_1kwh")
+    assert r.returncode == 0 and 'energy = "1 kWh"' in r.stdout
+    r = run_cli("show", "nope")
+    assert r.returncode == 2 and r.stderr.startswith("error: nope: <name>: ")

@@ -1,0 +1,48 @@
+import math
+
+import pytest
+from hypothesis import given, strategies as st
+
+from dfwopt.units import UnitError, to_si
+
+
+@pytest.mark.parametrize("text, unit, expected", [
+    ("9 in", "m", 0.2286),
+    ("30 kpsi", "Pa", 30e3 * 6894.757293168361),
+    ("120 ksi", "Pa", 120e3 * 6894.757293168361),
+    ("1 kWh", "J", 3.6e6),
+    ("30000 rpm", "rad/s", 30000 * 2 * math.pi / 60),
+    ("134.4 MN/m", "N/m", 134.4e6),
+    ("500 N*m*s/rad", "N*m*s/rad", 500.0),
+    ("4.4 ft", "m", 4.4 * 0.3048),
+    ("15 %", "1", 0.15),
+])
+def test_engineering_units_convert_to_si(text, unit, expected):
+    assert to_si(text, unit) == pytest.approx(expected, rel=1e-12)
+
+
+def test_bare_numbers_are_si():
+    assert to_si(0.2286, "m") == 0.2286
+    assert to_si(3, "rad/s") == 3.0
+
+
+@pytest.mark.parametrize("value, unit, fragment", [
+    ("9 kg", "m", "expected m"),
+    ("1 kWh", "Pa", "expected Pa"),
+    ("nonsense units", "m", "cannot read"),
+    (True, "m", "boolean"),
+    ("nan m", "m", "finite"),
+    ([1, 2], "m", "expected a number"),
+])
+def test_wrong_units_are_rejected_with_reason(value, unit, fragment):
+    with pytest.raises(UnitError, match=fragment):
+        to_si(value, unit)
+
+
+@given(st.text(max_size=20))
+def test_any_text_either_converts_or_raises_unit_error(text):
+    try:
+        x = to_si(text, "m")
+    except UnitError:
+        return
+    assert math.isfinite(x)
