@@ -68,3 +68,41 @@ def test_list_and_show(run_cli):
     assert r.returncode == 0 and 'energy = "1 kWh"' in r.stdout
     r = run_cli("show", "nope")
     assert r.returncode == 2 and r.stderr.startswith("error: nope: <name>: ")
+
+
+# ----------------------------------------------------------------------------- fuzzing the CLI
+import re  # noqa: E402
+
+from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+
+_SIZING_KEYS = {
+    "bha_outer_diameter": "in", "mud_bore_diameter": "in", "max_pressure": "kpsi",
+    "vessel_allowable_stress": "ksi", "outer_gap": "in", "inner_gap": "in", "max_length": "ft",
+    "energy": "kWh", "max_speed": "rpm", "speed_ratio": "", "fos": "", "min_wall": "in",
+    "load_power": "W",
+}
+
+
+@settings(max_examples=15, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(st.dictionaries(st.sampled_from(sorted(_SIZING_KEYS)),
+                       st.floats(min_value=-5.0, max_value=1e5, allow_nan=False), min_size=1,
+                       max_size=4))
+def test_any_numeric_problem_exits_with_a_contract_code_and_no_traceback(tmp_path, capsys,
+                                                                         values):
+    """Valid TOML with arbitrary numbers: exit 0/1/2/3 and a one-line error, never a crash."""
+    from dfwopt.cli import main
+    from dfwopt.problem import shipped_problems
+    text = shipped_problems()["flywheel_1kwh"].read_text()
+    for key, v in values.items():
+        unit = _SIZING_KEYS[key]
+        text = re.sub(rf"(?m)^{key} = .*$", f'{key} = "{v} {unit}"' if unit else f"{key} = {v}",
+                      text, count=1)
+    f = tmp_path / "fuzz.toml"
+    f.write_text(text)
+    rc = main(["solve", str(f), "--out", str(tmp_path / "o"), "--json"])
+    err = capsys.readouterr().err
+    assert rc in (0, 1, 2, 3)
+    assert "Traceback" not in err
+    if rc:
+        assert err.strip().splitlines()[-1].startswith("error: ")
