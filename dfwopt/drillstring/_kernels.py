@@ -7,14 +7,21 @@ history ring stays in cache.
 
 Integration (one step of size h, time t -> t + h)
 -------------------------------------------------
-* Classical 4-stage Runge-Kutta on the full state. The delayed bit position ``x_b(t - t_n)``
-  needed at every stage is taken from a ring buffer of step-end samples (x_b, v_b, phi, w)
-  by cubic Hermite interpolation (C1, O(h^4), the same order as RK4).
+* Classical 4-stage Runge-Kutta on the full state. The delayed surface level
+  ``x_b(t - t_n)`` needed at every stage is taken from a ring buffer of samples (surface
+  level and its rate, bit angle and speed) stored at every step start, by cubic Hermite
+  interpolation (C1, O(h^4), the same order as RK4).
 * The delay is defined by the bit angle (3.12): the kernel finds the latest stored time s
   with ``phi(s) = phi(t) - 2 pi / n``. Because the bit never spins backwards (below) phi is
   non-decreasing, so a per-run pointer into the ring only moves forwards (amortised O(1)).
   In the bracketing interval the crossing time is refined by Newton on the Hermite cubic of
   phi.
+* Rock surface: with ``P_SURFMEM = 0`` the surface a blade meets is the bit's own position one
+  blade pitch earlier, literally (3.10). With ``P_SURFMEM = 1`` (surface memory) a blade that
+  is off bottom leaves the surface it found: the stored level is ``x_b`` where the bit cuts
+  and the delayed level otherwise (its rate a backward difference: the delayed time jumps
+  over the previous blade's sticking plateaus), so a bouncing bit
+  does not "cut" the air it passed through and cannot drill upwards.
 * Sticking (stick-slip) is resolved at step resolution, Karnopp style: when a step ends with
   ``w <= 0`` the bit is set stuck (w = 0, phi frozen); while stuck its torsional equation is
   replaced by ``w' = 0`` and the bit torque is the reaction that holds it. At the start of
@@ -40,8 +47,8 @@ from numba import njit
  P_S0, P_B, P_ROP, P_DEPTHTQ, P_A, P_SOFF,
  P_HASF, P_MF, P_KF, P_CF, P_HASFT, P_JF, P_KFT, P_CFT,
  P_HASA, P_MA, P_KA, P_CA,
- P_HASL, P_KL, P_CL, P_E0, P_RCL, P_KB, P_MUW, P_SINA, P_VREG,
- NPAR) = range(44)
+ P_HASL, P_KL, P_CL, P_E0, P_RCL, P_KB, P_MUW, P_SINA, P_VREG, P_SURFMEM,
+ NPAR) = range(45)
 
 # --- state indices (state[p, i]); proof masses follow at NS0 + 2 j, actuator states after -----
 (S_X, S_V, S_PHI, S_W, S_XF, S_VF, S_PHIF, S_WF, S_XA, S_VA, S_Y, S_VY, S_Z, S_VZ, NS0) = range(15)
@@ -80,7 +87,7 @@ def _delayed_position(target, j, k_new, L, dt, Hx, Hv, Hp, Hw):
     """Bit position at the latest stored time where phi = target.
 
     ``j`` is the absolute sample index to start from, ``k_new`` the newest stored sample.
-    Returns (x_delayed, j_found, status)."""
+    Returns (x_delayed, dx/dt there, dphi/dt there, j_found, status)."""
     oldest = k_new - L + 1
     if oldest < 0:
         oldest = 0
@@ -90,11 +97,11 @@ def _delayed_position(target, j, k_new, L, dt, Hx, Hv, Hp, Hw):
     while j > oldest and Hp[j % L] > target:
         j -= 1
     if Hp[j % L] > target:
-        return Hx[j % L], j, STATUS_HISTORY
+        return Hx[j % L], 0.0, 0.0, j, STATUS_HISTORY
     while j + 1 <= k_new and Hp[(j + 1) % L] <= target:
         j += 1
     if j == k_new:
-        return Hx[j % L], j, STATUS_FAST
+        return Hx[j % L], 0.0, 0.0, j, STATUS_FAST
     i0 = j % L
     i1 = (j + 1) % L
     p0, p1 = Hp[i0], Hp[i1]
@@ -109,7 +116,9 @@ def _delayed_position(target, j, k_new, L, dt, Hx, Hv, Hp, Hw):
             s = 0.0
         elif s > 1.0:
             s = 1.0
-    return _hermite(Hx[i0], Hv[i0], Hx[i1], Hv[i1], dt, s), j, STATUS_OK
+    return (_hermite(Hx[i0], Hv[i0], Hx[i1], Hv[i1], dt, s),
+            _hermite_d(Hx[i0], Hv[i0], Hx[i1], Hv[i1], dt, s) / dt,
+            _hermite_d(p0, w0, p1, w1, dt, s) / dt, j, STATUS_OK)
 
 
 @njit(cache=True, inline="always")
@@ -137,8 +146,8 @@ def _drive_angle(t, wd, ramp, th0):
 @njit(cache=True, inline="always")
 def _rhs(t, s, ds, pr, stuck, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax, na,
          j0, k_new, L, dt, Hx, Hv, Hp, Hw, out):
-    """Derivative of one run's state. ``out`` receives
-    [WOB, TOB, d, on_bottom, drive_torque, capacity, collar_acc, j, status]."""
+    """Derivative of one run's state. ``out`` receives [WOB, TOB, d, on_bottom, drive_torque,
+    capacity, collar_acc, j, status, surface left at the bit, its time rate]."""
     M = pm_m.shape[0]
     for i in range(ds.shape[0]):
         ds[i] = 0.0
@@ -160,8 +169,15 @@ def _rhs(t, s, ds, pr, stuck, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax, na,
     on = 0.0
     if pr[P_BIT] == 0.0:  # PDC (3.10-3.19)
         target = phi - 2.0 * math.pi / pr[P_N]
-        xd, j, status = _delayed_position(target, j0, k_new, L, dt, Hx, Hv, Hp, Hw)
+        xd, xdr, wdel, j, status = _delayed_position(target, j0, k_new, L, dt, Hx, Hv, Hp, Hw)
         d = pr[P_N] * (xb - xd)
+        # surface left behind now: the bit where it cuts, else the previous blade's surface
+        if pr[P_SURFMEM] > 0.0 and d <= 0.0:
+            out[9] = xd
+            out[10] = math.nan  # rate: backward difference of the stored levels
+        else:
+            out[9] = xb
+            out[10] = vb
         if d > 0.0:
             on = 1.0
             wob = pr[P_WC] * d + pr[P_WF]
@@ -176,6 +192,8 @@ def _rhs(t, s, ds, pr, stuck, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax, na,
             wob = pr[P_WC] * d
             tob = wob * (_friction(w, pr[P_MU0], coul) + pr[P_DEPTHTQ]) * pr[P_A]
             cap = wob * (pr[P_DEPTHTQ] + (pr[P_MU0] if coul else 0.0)) * pr[P_A]
+        out[9] = xb
+        out[10] = vb
     # ---- axial ------------------------------------------------------------------------
     fx = pr[P_W0]
     if has_a:  # shock absorber (5.1): the bit sub between bit and collar
@@ -265,9 +283,9 @@ def simulate_batch(par, state0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax
                    n_steps, k_window, rec_every, n_rec, record, stuck0):
     """Integrate P runs of ``n_steps`` fixed steps.
 
-    hist0 : (P, 4) the history before t = 0, linear in time: bit position x_b(s) =
-    hist0[0] + hist0[1] s and bit angle phi(s) = hist0[2] + hist0[3] s for s <= 0; ``L`` is
-    the ring length in samples (the longest delay it can serve is (L - 1) dt).
+    hist0 : (P, 4) the history before t = 0, linear in time: surface level (bit position)
+    x_b(s) = hist0[0] + hist0[1] s and bit angle phi(s) = hist0[2] + hist0[3] s for s < 0;
+    ``L`` is the ring length in samples (the longest delay it can serve is about (L - 2) dt).
     Returns (rec[P, C, n_rec], acc[P, NACC], status[P], final_state[P, NS]).
     """
     P, NS = state0.shape
@@ -288,20 +306,20 @@ def simulate_batch(par, state0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax
     k2 = np.zeros(NS)
     k3 = np.zeros(NS)
     k4 = np.zeros(NS)
-    out = np.zeros(9)
+    out = np.zeros(11)
     for p in range(P):
         pr = par[p]
         pmm, pmk, pmc = pm_m[p], pm_k[p], pm_c[p]
         qA, qB, qC, qD, qf = aA[p], aB[p], aC[p], aD[p], fmax[p]
         # ring of step-end samples; absolute sample a lives at a % L. The prefilled
         # history is samples 0..L-1 in time order, sample L-1 being the initial state.
-        for i in range(L):
+        for i in range(L - 1):
             tau = (i - (L - 1)) * dt
             Hx[i] = hist0[p, 0] + hist0[p, 1] * tau
             Hv[i] = hist0[p, 1]
             Hp[i] = hist0[p, 2] + hist0[p, 3] * tau
             Hw[i] = hist0[p, 3]
-        k_new = L - 1
+        k_new = L - 2
         jptr = 0
         for i in range(NS):
             s[i] = state0[p, i]
@@ -320,6 +338,16 @@ def simulate_batch(par, state0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax
             if out[8] != STATUS_OK:
                 st = int(out[8])
                 break
+            # ---- store the sample at t: bit angle, speed and the surface it leaves -----------
+            k_new += 1
+            ir_h = k_new % L
+            Hx[ir_h] = out[9]
+            if math.isnan(out[10]):
+                Hv[ir_h] = (out[9] - Hx[(k_new - 1) % L]) / dt
+            else:
+                Hv[ir_h] = out[10]
+            Hp[ir_h] = s[S_PHI]
+            Hw[ir_h] = s[S_W]
             if k >= k_window:
                 v = s[S_V]
                 w = s[S_W]
@@ -385,13 +413,6 @@ def simulate_batch(par, state0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax
             if s[S_W] * h * pr[P_N] > math.pi:  # a blade pitch in less than two steps
                 st = STATUS_FAST
                 break
-            # ---- push the new sample into the ring ----------------------------------------
-            k_new += 1
-            ir_h = k_new % L
-            Hx[ir_h] = s[S_XA] if has_a else s[S_X]
-            Hv[ir_h] = s[S_VA] if has_a else s[S_V]
-            Hp[ir_h] = s[S_PHI]
-            Hw[ir_h] = s[S_W]
         status[p] = st
         for i in range(NS):
             final[p, i] = s[i]

@@ -15,8 +15,9 @@ Model (x downwards = penetration, phi = bit angle; SI units)
   start-up scenario. ``C_T`` is absolute damping, as printed.
 * PDC bit (3.10-3.19): ``d = n (x_b(t) - x_b(t - t_n))``, ``phi(t) - phi(t - t_n) = 2 pi/n``;
   WOB = a zeta eps d + a l sigma, TOB = a^2/2 eps d + a^2/2 gamma l sigma mu(phi'); off bottom
-  (d <= 0) both vanish. The surface seen by the blade is the bit's own trajectory one blade
-  pitch earlier (3.10), also after a bounce, as in the seed.
+  (d <= 0) both vanish. By default (``surface="trajectory"``) the surface a blade meets is
+  the bit's own position one pitch earlier, literally (3.10), also while it was off bottom;
+  ``surface="memory"`` lets a blade that is off bottom leave the surface it found.
 * Roller-cone bit (3.23-3.27): ``WOB = k_c (x_b - s)`` when ``x_b >= s``, else 0, with the
   surface ``s = s_0 sin(b phi) + ROP t`` advancing at the ROP of (3.27) (w_d in rad/s);
   ``TOB = WOB (mu(phi') + sqrt(d/a)) a`` with ``d = 2 pi ROP / w_d`` (3.25-3.26).
@@ -206,7 +207,8 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
              initial: str | Sequence[str] = "steady", perturbation_m_per_s=1e-3,
              ramp_s: float = 2.0, t_end: float = 20.0, dt: float | None = None,
              record: bool = True, record_dt: float | None = None, window_s: float | None = None,
-             lateral: bool | Lateral = False, max_delay_s: float = 10.0) -> SimResult:
+             lateral: bool | Lateral = False, max_delay_s: float = 10.0,
+             surface: str = "trajectory") -> SimResult:
     """Simulate P drilling runs at once (seed eqs 3.1-3.32, 5.1; see the module docstring).
 
     Parameters
@@ -227,6 +229,12 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
     record, record_dt : keep histories, sampled every ``record_dt`` (default ``dt``).
     window_s : steady window for the metrics (default ``min(5, t_end/2)`` s at the end).
     lateral : ``True`` or a :class:`Lateral` to add the lateral degrees of freedom.
+    surface : PDC rock surface: ``"trajectory"`` (default; literally 3.10: the bit's position
+        one blade pitch earlier, also while it was off bottom, so that a bouncing bit can
+        drill upwards: negative mean ROP) or ``"memory"`` (a blade off bottom leaves the
+        surface it found). With "memory" nothing in the seed's model dissipates axial energy
+        (no axial damping), and at low speed the bounce grows to m/s amplitudes; the seed's
+        Table 6.1 amplitudes (~100 mm/s) match "trajectory".
     max_delay_s : bound of the history buffer; a run whose blade delay exceeds it (a bit stuck
         for longer) is stopped with status "history".
     """
@@ -256,6 +264,8 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
         raise ValueError("unsprung_mass: must be >= 0 kg")
     pert = _broadcast(perturbation_m_per_s, (P,), "perturbation_m_per_s")
     lat = Lateral() if lateral is True else (lateral or None)
+    if surface not in ("memory", "trajectory"):
+        raise ValueError(f"surface: must be 'memory' or 'trajectory', got {surface!r}")
 
     # ---- proof masses ----------------------------------------------------------------------
     if proof_masses is not None:
@@ -298,6 +308,7 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
         pr[K.P_CT] = bha.torsional_damping
         pr[K.P_W0] = bha.static_load
         pr[K.P_WD] = w_d[p]
+        pr[K.P_SURFMEM] = 1.0 if surface == "memory" else 0.0
         if is_pdc:
             b = bit.with_stiffness(kc[p])
             pr[K.P_BIT] = 0.0
