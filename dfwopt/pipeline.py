@@ -205,11 +205,11 @@ def solve(problem: Problem, *, out_dir: str | Path | None = None, seed: int = 0,
             outcome = fn(problem, done, ctx)
         except InfeasibleError as exc:
             status, error = "infeasible", exc
-            ctx.log(name, f"infeasible: {exc}")
+            ctx.log(name, "infeasible (see the error below)")
             break
         except VerificationError as exc:
             status, error = "verification_failed", exc
-            ctx.log(name, f"verification failed: {exc}")
+            ctx.log(name, "verification failed (see the error below)")
             break
         done[name] = replace(outcome, seconds=time.perf_counter() - ts)
         ctx.log(name, f"done in {done[name].seconds:.1f} s")

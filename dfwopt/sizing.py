@@ -324,7 +324,7 @@ def _solve(spec: SizingSpec, elastic: tuple[str, ...] = ()):
     z = {n: opti.variable() for n in _VARS}            # scaled decision variables, order one
     x = [z[n] * s for n, s in zip(_VARS, x_scale)]
     for n in _VARS:
-        opti.subject_to(opti.bounded(1e-3, z[n], 10.0))
+        opti.subject_to(opti.bounded(1e-3, z[n], 1e3))
     handles, slacks = {}, {}
     for name, lhs, sense, rhs in _constraint_terms(x, spec):
         g = ((lhs - rhs) if sense == "<=" else (rhs - lhs)) / c_scale[name]
