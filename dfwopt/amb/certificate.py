@@ -1,0 +1,112 @@
+"""Lyapunov certificate of a decay rate: the LMI ``A^T P + P A + 2 alpha P < 0``, ``P > 0``.
+
+Solved with cvxpy + Clarabel in well-conditioned coordinates: the real Schur form
+``A = Z U Z^T`` (Z orthogonal) diagonally balanced, ``A_b = S^-1 Z^T A Z S``
+(:func:`scipy.linalg.matrix_balance` on U; powers of two). The loop's eigenvalues span
+7 .. 3e4 1/s and its entries 1 .. 1e13, so the LMI in the original coordinates is beyond the
+solver; the LMI is invariant under the congruence ``P = Z S^-T P_b S^-1 Z^T``. Normalised as ``P_b >= I``,
+``A_b^T P_b + P_b A_b + 2 alpha P_b <= -I``, minimising ``lambda_max(P_b)``. Then every
+trajectory satisfies ``V' <= -(2 alpha + 1 / lambda_max) V`` for ``V = x^T P_b x``, so the
+certified decay rate is ``alpha + 1 / (2 lambda_max(P_b))``. The returned ``P_b`` and the
+LMI are re-checked by symmetric eigenvalues (numpy) with a strict margin: the solver's
+word alone is not accepted.
+
+The subsystems are certified separately (axial; radial with gyroscopics), which keeps each
+LMI small (Clarabel is practical to about 50 states here).
+"""
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+__all__ = ["Certificate", "certify_decay_rate"]
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Outcome of :func:`certify_decay_rate`.
+
+    ``margin_per_s`` is the certified decay rate in excess of ``alpha`` (> 0 when passed);
+    ``lmi_max_eig`` and ``p_min_eig`` are the numpy re-check of the returned ``P_b``.
+    """
+
+    passed: bool
+    alpha_per_s: float
+    certified_decay_rate_per_s: float
+    margin_per_s: float
+    lmi_max_eig: float
+    p_min_eig: float
+    p_max_eig: float
+    n_states: int
+    solver_status: str
+    solve_time_s: float
+    schur_residual: float = 0.0
+
+    def to_dict(self) -> dict:
+        return {"method": "lyapunov_lmi_cvxpy_clarabel", "passed": self.passed,
+                "alpha_per_s": self.alpha_per_s,
+                "certified_decay_rate_per_s": self.certified_decay_rate_per_s,
+                "margin_per_s": self.margin_per_s, "lmi_max_eig": self.lmi_max_eig,
+                "p_min_eig": self.p_min_eig, "p_max_eig": self.p_max_eig,
+                "n_states": self.n_states, "solver_status": self.solver_status,
+                "solve_time_s": self.solve_time_s, "schur_residual": self.schur_residual}
+
+
+def certify_decay_rate(A: np.ndarray, alpha: float, *, check_tol: float = 0.5) -> Certificate:
+    """Certify ``Re(eig(A)) <= -alpha`` by a Lyapunov LMI (see the module docstring).
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+        State matrix [1/s].
+    alpha : float
+        Decay rate to certify [1/s], >= 0.
+    check_tol : float
+        Strictness of the re-check: ``lambda_max(LMI) <= -check_tol`` and
+        ``lambda_min(P_b) >= check_tol`` (the normalisation asks for -1 and 1).
+    """
+    import cvxpy as cp
+
+    A = np.asarray(A, dtype=float)
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or not np.all(np.isfinite(A)):
+        raise ValueError("A must be a finite square matrix")
+    if not alpha >= 0:
+        raise ValueError(f"alpha must be >= 0, got {alpha!r}")
+    n = A.shape[0]
+    U, Z = scipy.linalg.schur(A, output="real")
+    # backward error of the (backward-stable) Schur factorisation, reported with the result
+    schur_residual = float(np.linalg.norm(Z @ U @ Z.T - A) / max(np.linalg.norm(A), 1e-300))
+    Ab, _ = scipy.linalg.matrix_balance(U, permute=False)
+    P = cp.Variable((n, n), symmetric=True)
+    t = cp.Variable()
+    Ia = np.eye(n)
+    lmi = Ab.T @ P + P @ Ab + 2.0 * alpha * P
+    cons = [P >> Ia, 0.5 * (lmi + lmi.T) << -Ia, P << t * Ia]
+    prob = cp.Problem(cp.Minimize(t), cons)
+    t0 = time.perf_counter()
+    try:
+        with warnings.catch_warnings():  # cvxpy notes its SciPy canonicalisation backend
+            warnings.simplefilter("ignore", UserWarning)
+            prob.solve(solver=cp.CLARABEL)
+        status = str(prob.status)
+    except cp.error.SolverError as exc:
+        status = f"solver_error: {exc}"
+    dt = time.perf_counter() - t0
+    if P.value is None:
+        nan = float("nan")
+        return Certificate(False, float(alpha), nan, nan, nan, nan, nan, n, status, dt,
+                           schur_residual)
+    Pb = 0.5 * (P.value + P.value.T)
+    L = Ab.T @ Pb + Pb @ Ab + 2.0 * alpha * Pb
+    lmi_max = float(np.linalg.eigvalsh(0.5 * (L + L.T)).max())
+    pe = np.linalg.eigvalsh(Pb)
+    pmin, pmax = float(pe.min()), float(pe.max())
+    ok = lmi_max <= -check_tol and pmin >= check_tol and schur_residual < 1e-10
+    # certified rate from the re-checked numbers: LMI <= lmi_max I <= (lmi_max / pmax) P
+    margin = -lmi_max / (2.0 * pmax) if pmax > 0 else float("nan")
+    return Certificate(bool(ok), float(alpha), float(alpha + margin), float(margin), lmi_max,
+                       pmin, pmax, n, status, dt, schur_residual)

@@ -1,0 +1,440 @@
+"""PD gain selection of the levitation loop as a CasADi NLP (IPOPT), seed sec 5.4.
+
+Decision variables (scaled to order one by Table 5.7's gains): ``G_p`` and ``G_d`` of the
+radial axes and of the axial axis. The closed-loop matrix of each uncoupled subsystem is
+affine in its gains, ``A(p) = A_0 + p_1 A_1 + p_2 A_2`` (:mod:`dfwopt.amb.loop`), which the
+constraints below use.
+
+Constraints (every one labelled; ``g <= limit``):
+
+``decay_rate_{radial,axial}``
+    smoothed spectral abscissa ``T log sum_i exp(Re(lambda_i) / T) <= -alpha``. It bounds
+    ``max Re(lambda)`` from above (so the constraint is conservative by at most
+    ``T log(#eigenvalues near the max)``) and is smooth wherever the eigenvalues are simple;
+    its gradient is the eigenvalue sensitivity ``Re(w_i^H A_k v_i / w_i^H v_i)`` weighted by
+    the softmax. Computed in numpy through a CasADi callback: CasADi has no eigenvalue
+    primitive, and the Routh-Hurwitz/Hermite conditions of a degree-32 characteristic
+    polynomial (radial loop with gyroscopics) are far too ill-conditioned to use.
+``robust_stability_radial``
+    the same abscissa with the radial gains times ``robust_gain_factor`` is ``<= 0``
+    (the seed's doubled-gain case must stay stable).
+``current_*``, ``voltage_*``, ``displacement_*``
+    coil current, amplifier voltage and relative displacement of every axis under the design
+    disturbances (unbalance at spin speed; BHA whirl at the top-drive speed; BHA axial
+    vibration at its dominant frequency), bounded by the sum of the harmonic amplitudes from
+    the closed-loop frequency responses (CasADi symbolic linear solves), plus for the voltage
+    three times its RMS due to the sensor noise (an H2 norm: Lyapunov equations in the
+    callback, gradient by the adjoint Lyapunov equation).
+
+Objective (``AMBSpec.objective``): ``max_stiffness`` maximises
+``(K/K_ref + C/C_ref)`` summed over radial and axial (5.2, 5.3, refs = Table 5.7);
+``min_displacement`` minimises the summed peak relative displacements over the clearance.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from ..errors import InfeasibleError, Violation
+from .loop import AXIAL, RADIAL, axis_params, closed_loop, equivalent_damping, \
+    equivalent_stiffness
+
+__all__ = ["GainDesign", "Disturbance", "design_disturbances", "select_gains",
+           "smoothed_abscissa", "noise_rms", "subsystem_affine", "AffineLoop"]
+
+
+# --------------------------------------------------------------------------- numpy models
+def smoothed_abscissa(A: np.ndarray, directions, temperature: float):
+    """Smoothed spectral abscissa ``T log sum exp(Re(lambda)/T)`` [1/s] and its gradient.
+
+    Parameters
+    ----------
+    A : ndarray (n, n)
+    directions : sequence of ndarray (n, n)
+        ``dA/dp_k``.
+    temperature : float
+        T [1/s] > 0.
+
+    Returns
+    -------
+    value : float
+    grad : ndarray, shape (len(directions),)
+    """
+    lam, W, V = scipy.linalg.eig(A, left=True, right=True)
+    re = lam.real
+    m = re.max()
+    e = np.exp((re - m) / temperature)
+    value = m + temperature * math.log(e.sum())
+    wgt = e / e.sum()
+    denom = np.einsum("ij,ij->j", W.conj(), V)
+    grad = np.empty(len(directions))
+    for k, Ak in enumerate(directions):
+        dl = np.einsum("ij,ij->j", W.conj(), Ak @ V) / denom
+        grad[k] = float(np.sum(wgt * dl.real))
+    return float(value), grad
+
+
+def noise_rms(A: np.ndarray, directions, Bn: np.ndarray, c: np.ndarray, c_directions,
+              intensity: float):
+    """Stationary RMS of ``y = c x`` for ``x' = A x + Bn w``, ``w`` white of PSD
+    ``intensity`` per channel, and its gradient w.r.t. ``p`` where ``A = A_0 + sum p_k A_k``
+    and ``c = c_0 + sum p_k c_k``.
+
+    ``X`` solves ``A X + X A^T + intensity Bn Bn^T = 0``; ``var = c X c^T``;
+    ``d var / dp_k = tr(Y (A_k X + X A_k^T)) + 2 c_k X c^T`` with ``A^T Y + Y A + c^T c = 0``.
+    Returns ``inf`` when ``A`` is not Hurwitz.
+    """
+    if np.max(np.linalg.eigvals(A).real) >= 0:
+        return math.inf, np.zeros(len(directions))
+    # balance first (the loop is stiff: eigenvalues 7 .. 3e4 1/s); the variance is invariant
+    _, (sc, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    A = A * sc[None, :] / sc[:, None]
+    directions = [d * sc[None, :] / sc[:, None] for d in directions]
+    Bn = Bn / sc[:, None]
+    cc = np.atleast_2d(c) * sc[None, :]
+    ck = [np.atleast_2d(d) * sc[None, :] for d in c_directions]
+    X = scipy.linalg.solve_continuous_lyapunov(A, -intensity * Bn @ Bn.T)
+    X = 0.5 * (X + X.T)
+    Y = scipy.linalg.solve_continuous_lyapunov(A.T, -cc.T @ cc)
+    var = float((cc @ X @ cc.T)[0, 0])
+    if not var > 0:
+        return 0.0, np.zeros(len(directions))
+    dvar = np.array([float(np.trace(Y @ (Ak @ X + X @ Ak.T)) + 2.0 * (c_k @ X @ cc.T)[0, 0])
+                     for Ak, c_k in zip(directions, ck)])
+    sd = math.sqrt(var)
+    return sd, dvar / (2.0 * sd)
+
+
+class _ScalarCallback(ca.Callback):
+    """A scalar numpy function of a vector, with its gradient, as a CasADi function."""
+
+    def __init__(self, name: str, fun, n: int):
+        ca.Callback.__init__(self)
+        self._fun, self._n = fun, n
+        self._cache = (None, None)
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self._n, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(1, 1)
+
+    def value_and_grad(self, p):
+        p = np.asarray(p, dtype=float).ravel()
+        key = p.tobytes()
+        if self._cache[0] != key:
+            self._cache = (key, self._fun(p))
+        return self._cache[1]
+
+    def eval(self, arg):
+        return [self.value_and_grad(arg[0])[0]]
+
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        self._jac = _GradCallback(name, self, self._n)
+        return self._jac
+
+
+class _GradCallback(ca.Callback):
+    def __init__(self, name, parent, n):
+        ca.Callback.__init__(self)
+        self._parent, self._n = parent, n
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return 2
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self._n, 1) if i == 0 else ca.Sparsity.dense(1, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(1, self._n)
+
+    def eval(self, arg):
+        g = self._parent.value_and_grad(arg[0])[1]
+        return [np.asarray(g, dtype=float).reshape(1, -1)]
+
+
+# --------------------------------------------------------------------------- the problem
+@dataclass(frozen=True)
+class Disturbance:
+    """A harmonic design disturbance: complex amplitudes ``amplitude`` (5,) on input
+    ``inp`` (``"u"`` or ``"f"``) at ``omega`` [rad/s], acting on subsystem ``part``."""
+
+    name: str
+    inp: str
+    omega: float
+    amplitude: np.ndarray
+    part: tuple
+
+
+def design_disturbances(spec, rotor) -> list[Disturbance]:
+    """Unbalance at the spin speed, BHA lateral whirl at the top-drive speed and BHA axial
+    vibration at its dominant frequency (the cases of the seed's sec 5.4)."""
+    fu = rotor.mass * spec.eccentricity * spec.spin_speed**2
+    lat = spec.bha_lateral_amplitude
+    return [
+        Disturbance("unbalance", "f", spec.spin_speed,
+                    np.array([fu, -1j * fu, 0, 0, 0], dtype=complex), RADIAL),
+        Disturbance("bha_lateral_whirl", "u", spec.top_drive_speed,
+                    np.array([lat, -1j * lat, lat, -1j * lat, 0], dtype=complex), RADIAL),
+        Disturbance("bha_axial", "u", spec.axial_excitation_frequency,
+                    np.array([0, 0, 0, 0, spec.bha_axial_amplitude], dtype=complex), AXIAL),
+    ]
+
+
+@dataclass(frozen=True)
+class AffineLoop:
+    """One subsystem with ``A(g) = A0 + g_p dA[0] + g_d dA[1]`` and likewise ``C[out](g)``
+    (the controller and amplifier voltages depend on the gains); ``B`` and ``D`` do not.
+    Matrices are restricted to the subsystem's states ``idx``."""
+
+    A0: np.ndarray
+    dA: tuple
+    C0: dict
+    dC: dict
+    B: dict
+    loop: object
+    idx: np.ndarray
+
+    def A(self, g):
+        return self.A0 + g[0] * self.dA[0] + g[1] * self.dA[1]
+
+    def C(self, out, g):
+        return self.C0[out] + g[0] * self.dC[out][0] + g[1] * self.dC[out][1]
+
+
+def subsystem_affine(spec, rotor, part, radial_gains=None, axial_gains=None,
+                     cross_coupled_stiffness: float = 0.0) -> AffineLoop:
+    """The :class:`AffineLoop` of subsystem ``part`` (``RADIAL`` or ``AXIAL``): exact,
+    since the gains enter the loop only through ``C_PD`` (2.9)."""
+    which = "radial" if tuple(part) == RADIAL else "axial"
+
+    def loop_at(gp, gd):
+        rp = axis_params(spec, "radial", *(radial_gains or (None, None)))
+        ap = axis_params(spec, "axial", *(axial_gains or (None, None)))
+        if which == "radial":
+            rp = rp.with_gains(gp, gd)
+        else:
+            ap = ap.with_gains(gp, gd)
+        return closed_loop(rotor, rp, ap, spec.spin_speed, cross_coupled_stiffness)
+
+    l00, l10, l01 = loop_at(0.0, 0.0), loop_at(1.0, 0.0), loop_at(0.0, 1.0)
+    idx = l00.part_states(part)
+    sub = np.ix_(idx, idx)
+    A0 = l00.A[sub]
+    C0 = {k: v[:, idx] for k, v in l00.C.items()}
+    dC = {k: (l10.C[k][:, idx] - C0[k], l01.C[k][:, idx] - C0[k]) for k in C0}
+    return AffineLoop(A0=A0, dA=(l10.A[sub] - A0, l01.A[sub] - A0), C0=C0, dC=dC,
+                      B={k: v[idx] for k, v in l00.B.items()}, loop=l00, idx=idx)
+
+
+@dataclass(frozen=True)
+class GainDesign:
+    """Result of :func:`select_gains` (SI).
+
+    ``constraints[name] = {"value", "limit", "unit", "binding", "multiplier"}`` at the
+    solution; ``binding`` when within 1e-3 (relative) of its limit.
+    """
+
+    radial_gp: float
+    radial_gd: float
+    axial_gp: float
+    axial_gd: float
+    objective: str
+    objective_value: float
+    status: str
+    iterations: int
+    solve_time_s: float
+    constraints: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {"radial": {"gp": self.radial_gp, "gd_s": self.radial_gd},
+                "axial": {"gp": self.axial_gp, "gd_s": self.axial_gd},
+                "objective": self.objective, "objective_value": self.objective_value,
+                "status": self.status, "iterations": self.iterations,
+                "solve_time_s": self.solve_time_s, "constraints": self.constraints}
+
+
+def select_gains(spec, rotor, *, smoothing: float = 2.0, max_iter: int = 200) -> GainDesign:
+    """Solve the gain NLP (module docstring) for ``spec`` (an ``AMBSpec``) and ``rotor``.
+
+    Raises
+    ------
+    dfwopt.errors.InfeasibleError
+        When IPOPT finds no feasible point; names each violated constraint and by how much
+        (at IPOPT's last iterate).
+    """
+    t0 = time.perf_counter()
+    alpha = spec.decay_rate
+    ref = {"radial": (spec.radial.proportional_gain, spec.radial.derivative_gain),
+           "axial": (spec.axial.proportional_gain, spec.axial.derivative_gain)}
+    parts = {"radial": RADIAL, "axial": AXIAL}
+    opti = ca.Opti()
+    p = {k: opti.variable(2) for k in parts}  # gains / reference gains
+    for k in parts:
+        opti.set_initial(p[k], [1.0, 1.0])
+        opti.subject_to(opti.bounded(1.0 / spec.gain_range, p[k], spec.gain_range))
+    cons: dict[str, tuple] = {}  # name -> (expression, limit, unit, scale)
+    keep = []
+    noise_w = None
+    for k, part in parts.items():
+        aff = subsystem_affine(spec, rotor, part)
+        gref = np.array(ref[k])
+        # everything below in the scaled variables ps = gains / reference gains
+        A0 = aff.A0
+        dirs = [aff.dA[0] * gref[0], aff.dA[1] * gref[1]]
+
+        def amat(ps, A0=A0, dirs=dirs):
+            return A0 + ps[0] * dirs[0] + ps[1] * dirs[1]
+
+        def cmat(out, ps, aff=aff, gref=gref):
+            return aff.C(out, ps * gref)
+
+        def decay_fun(ps, amat=amat, dirs=dirs):
+            return smoothed_abscissa(amat(ps), dirs, smoothing)
+
+        cb = _ScalarCallback(f"abscissa_{k}", decay_fun, 2)
+        keep.append(cb)
+        cons[f"decay_rate_{k}"] = (cb(p[k]), -alpha, "1/s", alpha)
+        if k == "radial" and spec.robust_gain_factor > 1.0:
+            fac = spec.robust_gain_factor
+
+            def robust_fun(ps, amat=amat, dirs=dirs, fac=fac):
+                v, g = smoothed_abscissa(amat(fac * ps), dirs, smoothing)
+                return v, fac * g
+
+            cbr = _ScalarCallback("abscissa_radial_robust", robust_fun, 2)
+            keep.append(cbr)
+            cons["robust_stability_radial"] = (cbr(p[k]), 0.0, "1/s", alpha)
+        # noise: white at the sensor inputs, PSD so that each sensor output has RMS sigma
+        axes = list(part)
+        Bn = aff.B["n"][:, axes]
+        noise_w = 2.0 * spec.sensor_time_constant * spec.sensor_noise**2
+        # frequency responses: balanced coordinates for the symbolic solves
+        _, (sc, _) = scipy.linalg.matrix_balance(amat(np.ones(2)), permute=False,
+                                                  separate=True)
+        Sinv, S = np.diag(1.0 / sc), np.diag(sc)
+        Ab = ca.DM(Sinv @ A0 @ S) + p[k][0] * ca.DM(Sinv @ dirs[0] @ S) \
+            + p[k][1] * ca.DM(Sinv @ dirs[1] @ S)
+        n = A0.shape[0]
+        amp = {"i": {}, "v_pa": {}, "y_rel": {}}
+        for dist in design_disturbances(spec, rotor):
+            if tuple(dist.part) != tuple(part):
+                continue
+            bvec = Sinv @ (aff.B[dist.inp] @ dist.amplitude)
+            M = ca.vertcat(ca.horzcat(-Ab, -dist.omega * ca.DM.eye(n)),
+                           ca.horzcat(dist.omega * ca.DM.eye(n), -Ab))
+            X = ca.solve(M, ca.DM(np.concatenate([bvec.real, bvec.imag])))
+            Xr, Xi = X[:n], X[n:]
+            for out in amp:
+                C0b = aff.C0[out][axes] @ S
+                C1b, C2b = (aff.dC[out][j][axes] @ S * gref[j] for j in (0, 1))
+                Cb = ca.DM(C0b) + p[k][0] * ca.DM(C1b) + p[k][1] * ca.DM(C2b)
+                Dd = aff.loop.d(out, dist.inp)[axes] @ dist.amplitude
+                yr = ca.mtimes(Cb, Xr) + ca.DM(Dd.real)
+                yi = ca.mtimes(Cb, Xi) + ca.DM(Dd.imag)
+                for a_i, ax in enumerate(axes):
+                    mag = ca.sqrt(yr[a_i]**2 + yi[a_i]**2 + 1e-30)
+                    amp[out][ax] = amp[out].get(ax, 0) + mag
+        from .loop import AXES
+        for a_i, ax in enumerate(axes):
+            cons[f"current_{AXES[ax]}"] = (amp["i"][ax], spec.current_limit, "A",
+                                           spec.current_limit)
+            vexpr = amp["v_pa"][ax]
+            if spec.sensor_noise > 0:
+                def nvar(ps, amat=amat, dirs=dirs, Bn=Bn, cmat=cmat, ax=ax, aff=aff,
+                         gref=gref):
+                    sd, g = noise_rms(amat(ps), dirs, Bn, cmat("v_pa", ps)[ax],
+                                      [aff.dC["v_pa"][j][ax] * gref[j] for j in (0, 1)],
+                                      noise_w)
+                    if not math.isfinite(sd):
+                        return 1e6, np.zeros(2)
+                    return 3.0 * sd, 3.0 * g
+
+                cbn = _ScalarCallback(f"noise_voltage_{AXES[ax]}", nvar, 2)
+                keep.append(cbn)
+                vexpr = vexpr + cbn(p[k])
+            cons[f"voltage_{AXES[ax]}"] = (vexpr, spec.voltage_limit, "V", spec.voltage_limit)
+            cons[f"displacement_{AXES[ax]}"] = (amp["y_rel"][ax], spec.catcher_clearance, "m",
+                                                spec.catcher_clearance)
+    for name, (expr, lim, unit, scale) in cons.items():
+        opti.subject_to((expr - lim) / scale <= 0)
+    # objective
+    ks = spec.sensor_gain * spec.amplifier_overall_gain
+
+    def kc(k):
+        ax = getattr(spec, k)
+        g = p[k] * ca.DM(np.array(ref[k]))
+        K = equivalent_stiffness(g[0], ax.current_stiffness, spec.amplifier_overall_gain,
+                                 spec.sensor_gain, ax.position_stiffness)
+        C = g[1] * ax.current_stiffness * ks
+        K0 = equivalent_stiffness(ref[k][0], ax.current_stiffness,
+                                  spec.amplifier_overall_gain, spec.sensor_gain,
+                                  ax.position_stiffness)
+        C0 = equivalent_damping(ref[k][1], ax.current_stiffness, spec.amplifier_overall_gain,
+                                spec.sensor_gain)
+        return K / K0, C / C0
+
+    if spec.objective == "max_stiffness":
+        kr, cr = kc("radial")
+        ka, caa = kc("axial")
+        obj = -(kr + cr + ka + caa) / 4.0
+    else:
+        disp = sum(e for n_, (e, *_r) in cons.items() if n_.startswith("displacement_"))
+        at_ref = ca.Function("disp", [p["radial"], p["axial"]], [disp])
+        obj = disp / float(at_ref(np.ones(2), np.ones(2)))  # 1 at Table 5.7's gains
+    opti.minimize(obj)
+    opti.solver("ipopt", {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                          "ipopt.hessian_approximation": "limited-memory",
+                          "ipopt.max_iter": max_iter, "ipopt.tol": 1e-8,
+                          "ipopt.constr_viol_tol": 1e-8})
+    try:
+        sol = opti.solve()
+        ok, val, stats = True, sol.value, sol.stats()
+    except RuntimeError:
+        ok, val, stats = False, opti.debug.value, opti.stats()
+    status = str(stats.get("return_status", "unknown"))
+    values = {name: float(val(expr)) for name, (expr, *_r) in cons.items()}
+    if not ok:
+        viol = []
+        for name, (expr, lim, unit, scale) in cons.items():
+            excess = values[name] - lim
+            if excess > 1e-6 * abs(scale):
+                viol.append(Violation(name, excess, unit, f"value {values[name]:.4g} {unit}, "
+                                                        f"limit {lim:.4g} {unit}"))
+        gvals = {k: np.asarray(val(p[k])).ravel() * np.array(ref[k]) for k in parts}
+        if not viol:
+            viol.append(Violation("ipopt", 0.0, "", f"IPOPT {status} without a measured "
+                                  "violation at its last iterate"))
+        raise InfeasibleError("amb", viol, f"IPOPT: {status}; last gains radial "
+                              f"{gvals['radial'].round(5).tolist()}, axial "
+                              f"{gvals['axial'].round(5).tolist()}")
+    g = {k: np.asarray(val(p[k])).ravel() * np.array(ref[k]) for k in parts}
+    table = {}
+    for name, (expr, lim, unit, scale) in cons.items():
+        v = values[name]
+        table[name] = {"value": v, "limit": lim, "unit": unit,
+                       "binding": bool(abs(v - lim) <= 1e-3 * abs(scale))}
+    return GainDesign(radial_gp=float(g["radial"][0]), radial_gd=float(g["radial"][1]),
+                      axial_gp=float(g["axial"][0]), axial_gd=float(g["axial"][1]),
+                      objective=spec.objective, objective_value=float(val(obj)), status=status,
+                      iterations=int(stats.get("iter_count", -1)),
+                      solve_time_s=time.perf_counter() - t0, constraints=table)
