@@ -302,10 +302,7 @@ def simulate_batch(par, state0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax
     final = state0.copy()
     s = np.empty(NS)
     s1 = np.empty(NS)
-    k1 = np.zeros(NS)
-    k2 = np.zeros(NS)
-    k3 = np.zeros(NS)
-    k4 = np.zeros(NS)
+    kk = np.zeros((4, NS))
     out = np.zeros(11)
     for p in range(P):
         pr = par[p]
@@ -327,79 +324,95 @@ def simulate_batch(par, state0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax
         has_a = pr[P_HASA] > 0.0
         st = STATUS_OK
         ir = 0
+        h = dt
         for k in range(n_steps + 1):
             t = k * dt
-            # derivative at the step start (also the recorded values)
-            _rhs(t, s, k1, pr, stuck, pmm, pmk, pmc, qA, qB, qC, qD, qf, na, jptr, k_new, L, dt, Hx, Hv, Hp, Hw, out)
-            if stuck and out[4] > out[5]:  # breakaway: driving torque beats the holding torque
-                stuck = False
-                _rhs(t, s, k1, pr, stuck, pmm, pmk, pmc, qA, qB, qC, qD, qf, na, jptr, k_new, L, dt, Hx, Hv, Hp, Hw, out)
-            jptr = int(out[7])
-            if out[8] != STATUS_OK:
-                st = int(out[8])
+            # One _rhs call site for the four RK4 stages (and the breakaway re-evaluation),
+            # so that numba inlines it once. Stage 0 is the derivative at the step start,
+            # which also gives the recorded values.
+            stage = 0
+            last = False
+            while stage < 4:
+                if stage == 0:
+                    ts = t
+                    for i in range(NS):
+                        s1[i] = s[i]
+                elif stage < 3:
+                    ts = t + 0.5 * h
+                    for i in range(NS):
+                        s1[i] = s[i] + 0.5 * h * kk[stage - 1, i]
+                else:
+                    ts = t + h
+                    for i in range(NS):
+                        s1[i] = s[i] + h * kk[2, i]
+                _rhs(ts, s1, kk[stage], pr, stuck, pmm, pmk, pmc, qA, qB, qC, qD, qf, na, jptr,
+                     k_new, L, dt, Hx, Hv, Hp, Hw, out)
+                if stage > 0:
+                    stage += 1
+                    continue
+                if stuck and out[4] > out[5]:  # breakaway: drive torque beats holding torque
+                    stuck = False
+                    continue
+                jptr = int(out[7])
+                if out[8] != STATUS_OK:
+                    st = int(out[8])
+                    last = True
+                    break
+                # ---- store the sample at t: bit angle, speed and the surface it leaves -----------
+                k_new += 1
+                ir_h = k_new % L
+                Hx[ir_h] = out[9]
+                if math.isnan(out[10]):
+                    Hv[ir_h] = (out[9] - Hx[(k_new - 1) % L]) / dt
+                else:
+                    Hv[ir_h] = out[10]
+                Hp[ir_h] = s[S_PHI]
+                Hw[ir_h] = s[S_W]
+                if k >= k_window:
+                    v = s[S_V]
+                    w = s[S_W]
+                    if acc[p, A_N] == 0.0:
+                        acc[p, A_VMAX] = v
+                        acc[p, A_VMIN] = v
+                        acc[p, A_WMAX] = w
+                        acc[p, A_WMIN] = w
+                        acc[p, A_X0] = s[S_X]
+                    acc[p, A_VMAX] = max(acc[p, A_VMAX], v)
+                    acc[p, A_VMIN] = min(acc[p, A_VMIN], v)
+                    acc[p, A_WMAX] = max(acc[p, A_WMAX], w)
+                    acc[p, A_WMIN] = min(acc[p, A_WMIN], w)
+                    acc[p, A_WSUM] += w
+                    acc[p, A_NOFF] += 1.0 - out[3]
+                    acc[p, A_N] += 1.0
+                    acc[p, A_WOBMAX] = max(acc[p, A_WOBMAX], out[0])
+                    acc[p, A_TOBMAX] = max(acc[p, A_TOBMAX], out[1])
+                    acc[p, A_ACCMAX] = max(acc[p, A_ACCMAX], abs(out[6]))
+                    acc[p, A_X1] = s[S_X]
+                if record and k % rec_every == 0 and ir < n_rec:
+                    rec[p, R_X, ir] = s[S_X]
+                    rec[p, R_V, ir] = s[S_V]
+                    rec[p, R_PHI, ir] = s[S_PHI]
+                    rec[p, R_W, ir] = s[S_W]
+                    rec[p, R_D, ir] = out[2]
+                    rec[p, R_WOB, ir] = out[0]
+                    rec[p, R_TOB, ir] = out[1]
+                    rec[p, R_ACC, ir] = out[6]
+                    rec[p, R_XB, ir] = s[S_XA] if has_a else s[S_X]
+                    rec[p, R_Y, ir] = s[S_Y]
+                    rec[p, R_Z, ir] = s[S_Z]
+                    for q in range(M):
+                        rec[p, NREC0 + q, ir] = s[NS0 + 2 * q] - s[S_X]
+                    ir += 1
+                if k == n_steps:
+                    last = True
+                    break
+                stage += 1
+            if last:
                 break
-            # ---- store the sample at t: bit angle, speed and the surface it leaves -----------
-            k_new += 1
-            ir_h = k_new % L
-            Hx[ir_h] = out[9]
-            if math.isnan(out[10]):
-                Hv[ir_h] = (out[9] - Hx[(k_new - 1) % L]) / dt
-            else:
-                Hv[ir_h] = out[10]
-            Hp[ir_h] = s[S_PHI]
-            Hw[ir_h] = s[S_W]
-            if k >= k_window:
-                v = s[S_V]
-                w = s[S_W]
-                if acc[p, A_N] == 0.0:
-                    acc[p, A_VMAX] = v
-                    acc[p, A_VMIN] = v
-                    acc[p, A_WMAX] = w
-                    acc[p, A_WMIN] = w
-                    acc[p, A_X0] = s[S_X]
-                acc[p, A_VMAX] = max(acc[p, A_VMAX], v)
-                acc[p, A_VMIN] = min(acc[p, A_VMIN], v)
-                acc[p, A_WMAX] = max(acc[p, A_WMAX], w)
-                acc[p, A_WMIN] = min(acc[p, A_WMIN], w)
-                acc[p, A_WSUM] += w
-                acc[p, A_NOFF] += 1.0 - out[3]
-                acc[p, A_N] += 1.0
-                acc[p, A_WOBMAX] = max(acc[p, A_WOBMAX], out[0])
-                acc[p, A_TOBMAX] = max(acc[p, A_TOBMAX], out[1])
-                acc[p, A_ACCMAX] = max(acc[p, A_ACCMAX], abs(out[6]))
-                acc[p, A_X1] = s[S_X]
-            if record and k % rec_every == 0 and ir < n_rec:
-                rec[p, R_X, ir] = s[S_X]
-                rec[p, R_V, ir] = s[S_V]
-                rec[p, R_PHI, ir] = s[S_PHI]
-                rec[p, R_W, ir] = s[S_W]
-                rec[p, R_D, ir] = out[2]
-                rec[p, R_WOB, ir] = out[0]
-                rec[p, R_TOB, ir] = out[1]
-                rec[p, R_ACC, ir] = out[6]
-                rec[p, R_XB, ir] = s[S_XA] if has_a else s[S_X]
-                rec[p, R_Y, ir] = s[S_Y]
-                rec[p, R_Z, ir] = s[S_Z]
-                for q in range(M):
-                    rec[p, NREC0 + q, ir] = s[NS0 + 2 * q] - s[S_X]
-                ir += 1
-            if k == n_steps:
-                break
-            # ---- classical RK4 ---------------------------------------------------------
-            h = dt
-            for i in range(NS):
-                s1[i] = s[i] + 0.5 * h * k1[i]
-            _rhs(t + 0.5 * h, s1, k2, pr, stuck, pmm, pmk, pmc, qA, qB, qC, qD, qf, na, jptr, k_new, L, dt, Hx, Hv, Hp, Hw, out)
-            for i in range(NS):
-                s1[i] = s[i] + 0.5 * h * k2[i]
-            _rhs(t + 0.5 * h, s1, k3, pr, stuck, pmm, pmk, pmc, qA, qB, qC, qD, qf, na, jptr, k_new, L, dt, Hx, Hv, Hp, Hw, out)
-            for i in range(NS):
-                s1[i] = s[i] + h * k3[i]
-            _rhs(t + h, s1, k4, pr, stuck, pmm, pmk, pmc, qA, qB, qC, qD, qf, na, jptr, k_new, L, dt, Hx, Hv, Hp, Hw, out)
             phi_old = s[S_PHI]
             bad = False
             for i in range(NS):
-                s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+                s[i] += h / 6.0 * (kk[0, i] + 2.0 * kk[1, i] + 2.0 * kk[2, i] + kk[3, i])
                 if not math.isfinite(s[i]):
                     bad = True
             if not stuck and s[S_W] <= 0.0:  # the bit stops: it sticks (no backward spin)

@@ -1,0 +1,126 @@
+"""Time-domain verification of drillstring candidates (PPMD designs) by the nonlinear simulator.
+
+Near the onset of bit-bounce the drilling model is bistable: a design can be stable for small
+disturbances and still sustain a large limit cycle. A candidate therefore passes only if the
+vibration dies out from BOTH
+
+* ``steady``: the steady drilling state plus a small axial velocity kick
+  (``perturbation_m_per_s``, default 1 mm/s: about 40 % of the velocity amplitude at which
+  the bit first leaves the bottom, so still the linear regime), and
+* ``startup``: a realistic large disturbance, the bit at rest on a flat bottom with W_0 applied
+  and the top drive ramped from rest to speed over ``ramp_s`` (the restart after a connection,
+  which passes through the low speeds that bounce, seed sec 5.2).
+
+Every candidate is run at every operating point from both starts in ONE batched call of
+:func:`dfwopt.drillstring.sim.simulate`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ..schema import q
+from ..verify import Check, Verdict
+from .params import BHA, PPMD, PDCBit, RollerConeBit, rad_s_to_rpm
+from .sim import simulate
+
+__all__ = ["VibrationThresholds", "verify_candidates", "SCENARIOS"]
+
+SCENARIOS = ("steady", "startup")
+
+
+@dataclass(frozen=True)
+class VibrationThresholds:
+    """Limits a verified design must meet in the steady window of every scenario (a problem-file
+    section, e.g. ``[ppmd.verification]``)."""
+
+    max_axial_velocity_amplitude: float = q("m/s", 1e-3, doc="axial velocity amplitude "
+                                            "(half peak-to-peak) of the collar")
+    max_stick_slip_severity: float = q("1", 0.1, ge=0.0, doc="(max-min)/(2 mean) bit speed")
+    max_off_bottom_fraction: float = q("1", 0.0, ge=0.0, doc="fraction of time off bottom")
+
+
+def _describe_point(speed_rad_s, k_c):
+    return f"{rad_s_to_rpm(speed_rad_s):.4g} rpm, k_c {k_c / 1e6:.4g} MN/m"
+
+
+def verify_candidates(bha: BHA, bit: PDCBit | RollerConeBit,
+                      candidates: Sequence[PPMD | None],
+                      operating_points: Sequence[tuple[float, float]],
+                      thresholds: VibrationThresholds, *, stage: str = "ppmd",
+                      t_end: float = 20.0, quick: bool = False,
+                      perturbation_m_per_s: float = 1e-3, ramp_s: float = 2.0,
+                      names: Sequence[str] | None = None, dt: float | None = None,
+                      **attachments) -> list[Verdict]:
+    """Verify candidates by simulation; one :class:`~dfwopt.verify.Verdict` per candidate.
+
+    Parameters
+    ----------
+    bha, bit : the BHA and its bit.
+    candidates : PPMD designs (``None`` = the bare BHA).
+    operating_points : ``(speed_rad_s, k_c_n_per_m)`` pairs.
+    thresholds : :class:`VibrationThresholds`.
+    stage : the stage name recorded in the verdicts.
+    t_end : simulated time per run [s]; the metrics use the last ``min(5, t_end/2)`` s.
+    quick : halve ``t_end`` (smoke runs; not a verification a design should rest on).
+    perturbation_m_per_s, ramp_s : the two scenarios (module docstring).
+    names : candidate labels for the verdicts (default ``"candidate i"``).
+    **attachments : passed to :func:`~dfwopt.drillstring.sim.simulate` for every run
+        (``shock_absorber``, ``unsprung_mass``, ``proof_masses``, ``lateral``, ``surface``).
+
+    Returns
+    -------
+    list of Verdict, in the order of ``candidates``. A check is named
+    ``"<metric> @ <speed> rpm, k_c <..> MN/m"`` with ``scenario`` "steady" or "startup"; a
+    diverged run marks the verdict ``diverged`` with the point and scenario in ``note``.
+    """
+    cands = list(candidates)
+    ops = [(float(w), float(k)) for w, k in operating_points]
+    if not cands:
+        raise ValueError("candidates: need at least one candidate (None = bare BHA)")
+    if not ops:
+        raise ValueError("operating_points: need at least one (speed_rad_s, k_c) pair")
+    if names is not None and len(names) != len(cands):
+        raise ValueError(f"names: expected {len(cands)} labels, got {len(names)}")
+    if quick:
+        t_end = 0.5 * t_end
+    C, O, S = len(cands), len(ops), len(SCENARIOS)
+    # run index = ((c * O) + o) * S + s
+    speeds = np.empty(C * O * S)
+    kcs = np.empty(C * O * S)
+    ppmds, inits = [], []
+    for c in range(C):
+        for o, (w, k) in enumerate(ops):
+            for s, scen in enumerate(SCENARIOS):
+                i = (c * O + o) * S + s
+                speeds[i], kcs[i] = w, k
+                ppmds.append(cands[c])
+                inits.append(scen)
+    res = simulate(bha, bit, speeds, formation_stiffness=kcs, ppmd=ppmds, initial=inits,
+                   perturbation_m_per_s=perturbation_m_per_s, ramp_s=ramp_s, t_end=t_end,
+                   dt=dt, record=False, **attachments)
+    m = res.metrics
+    verdicts = []
+    for c in range(C):
+        checks, notes = [], []
+        for o, (w, k) in enumerate(ops):
+            where = _describe_point(w, k)
+            for s, scen in enumerate(SCENARIOS):
+                i = (c * O + o) * S + s
+                if res.diverged[i]:
+                    notes.append(f"{where} [{scen}]: {res.status_text(i)}")
+                checks += [
+                    Check(f"axial_velocity_amplitude @ {where}",
+                          float(m.axial_velocity_amplitude_mm_per_s[i]) * 1e-3,
+                          thresholds.max_axial_velocity_amplitude, "m_per_s", scenario=scen),
+                    Check(f"stick_slip_severity @ {where}", float(m.stick_slip_severity[i]),
+                          thresholds.max_stick_slip_severity, "", scenario=scen),
+                    Check(f"off_bottom_fraction @ {where}", float(m.off_bottom_fraction[i]),
+                          thresholds.max_off_bottom_fraction, "", scenario=scen),
+                ]
+        label = names[c] if names is not None else f"candidate {c}"
+        verdicts.append(Verdict(stage=stage, candidate=label, checks=tuple(checks),
+                                diverged=bool(notes), note="; ".join(notes)))
+    return verdicts
