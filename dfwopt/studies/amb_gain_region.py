@@ -1,0 +1,106 @@
+"""Stabilising PD gains of the levitation loop (seed Figs 5.48, 5.49).
+
+For the radial (with gyroscopics at spin speed) and axial subsystems, the closed-loop decay
+rate ``-max Re(lambda)`` over a ``(G_p, G_d)`` grid, and the equivalent stiffness and damping
+(5.2, 5.3) of the stable points. Writes ``gain_region_{radial,axial}.csv``, a gain-plane and a
+stiffness-damping PNG per subsystem and ``report.md``.
+
+Params: ``radial_gp``, ``radial_gd``, ``axial_gp``, ``axial_gd`` as ``[min, max, n]``
+(G_d in s); ``spin_speed_rpm``.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from ..amb.figures import gain_region_figure
+from ..amb.gains import subsystem_affine
+from ..amb.loop import AXIAL, RADIAL, equivalent_damping, equivalent_stiffness
+from ..amb.rotor import FlywheelRotor
+from ..amb.spec import AMBSpec
+
+__all__ = ["run", "decay_map"]
+
+
+def decay_map(spec: AMBSpec, rotor: FlywheelRotor, part, gp, gd) -> np.ndarray:
+    """Decay rate [1/s] on the grid, shape ``(len(gd), len(gp))`` (negative: unstable)."""
+    aff = subsystem_affine(spec, rotor, part)
+    out = np.empty((len(gd), len(gp)))
+    for i, d in enumerate(gd):
+        for j, p in enumerate(gp):
+            out[i, j] = -np.linalg.eigvals(aff.A((p, d))).real.max()
+    return out
+
+
+def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
+    spec = AMBSpec()
+    if "spin_speed_rpm" in params:
+        spec = replace(spec, spin_speed=float(params["spin_speed_rpm"]) * math.pi / 30.0)
+    rotor = FlywheelRotor.seed()
+    summary = {"spin_speed_rpm": spec.spin_speed * 30.0 / math.pi}
+    lines = ["# Stabilising PD gains of the levitation loop (seed Figs 5.48, 5.49)", "",
+             f"Seed rotor (Table 5.6), Table 5.7 electronics, spin "
+             f"{summary['spin_speed_rpm']:.0f} rpm; the radial subsystem includes the "
+             "gyroscopic coupling and the 500 Hz notch. Decay rate = -max Re(eig).", ""]
+    for which, part, dflt in (("radial", RADIAL, ([0.2, 3.0, 41], [0.0002, 0.008, 41])),
+                              ("axial", AXIAL, ([1.0, 12.0, 41], [0.0002, 0.006, 41]))):
+        gpr = params.get(f"{which}_gp", dflt[0])
+        gdr = params.get(f"{which}_gd", dflt[1])
+        n_p, n_d = (int(gpr[2]), int(gdr[2])) if not quick else (11, 11)
+        gp = np.linspace(gpr[0], gpr[1], n_p)
+        gd = np.linspace(gdr[0], gdr[1], n_d)
+        dec = decay_map(spec, rotor, part, gp, gd)
+        ax = getattr(spec, which)
+        K = equivalent_stiffness(gp, ax.current_stiffness, spec.amplifier_overall_gain,
+                                 spec.sensor_gain, ax.position_stiffness)
+        C = equivalent_damping(gd, ax.current_stiffness, spec.amplifier_overall_gain,
+                               spec.sensor_gain)
+        with open(out_dir / f"gain_region_{which}.csv", "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["gp", "gd_s", "stiffness_n_per_m", "damping_n_s_per_m",
+                        "decay_rate_per_s", "stable"])
+            for i in range(n_d):
+                for j in range(n_p):
+                    w.writerow([f"{gp[j]:.6g}", f"{gd[i]:.6g}", f"{K[j]:.6g}", f"{C[i]:.6g}",
+                                f"{dec[i, j]:.6g}", int(dec[i, j] > 0)])
+        seed_pt = (ax.proportional_gain, ax.derivative_gain)
+        gain_region_figure(gp, gd, dec, out_dir / f"gain_region_{which}.png",
+                           title=f"{which}: stabilising (G_p, G_d)",
+                           mark=[(*seed_pt, "Table 5.7")])
+        gain_region_figure(K, C, dec, out_dir / f"stiffness_damping_{which}.png",
+                           title=f"{which}: stable K_AMB, C_AMB (5.2, 5.3)",
+                           mark=[(equivalent_stiffness(seed_pt[0], ax.current_stiffness,
+                                                       spec.amplifier_overall_gain,
+                                                       spec.sensor_gain, ax.position_stiffness),
+                                  equivalent_damping(seed_pt[1], ax.current_stiffness,
+                                                     spec.amplifier_overall_gain,
+                                                     spec.sensor_gain), "Table 5.7")],
+                           xlabel="K_AMB [N/m]", ylabel="C_AMB [N s/m]")
+        stable = dec > 0
+        seed_dec = float(decay_map(spec, rotor, part, [seed_pt[0]], [seed_pt[1]])[0, 0])
+        summary[which] = {
+            "stable_fraction": float(stable.mean()),
+            "gp_min_stable": float(gp[stable.any(axis=0)].min()) if stable.any() else None,
+            "max_decay_rate_per_s": float(dec.max()),
+            "table_5_7_decay_rate_per_s": seed_dec,
+            "table_5_7_stiffness_n_per_m": float(equivalent_stiffness(
+                seed_pt[0], ax.current_stiffness, spec.amplifier_overall_gain,
+                spec.sensor_gain, ax.position_stiffness)),
+            "grid_points": int(dec.size)}
+        s = summary[which]
+        lines += [f"## {which.capitalize()}", "",
+                  f"- grid: G_p {gp[0]:g}..{gp[-1]:g} ({n_p}), G_d {gd[0]:g}..{gd[-1]:g} s "
+                  f"({n_d}); stable share {100 * s['stable_fraction']:.1f} %",
+                  f"- smallest stabilising G_p on the grid: {s['gp_min_stable']} (K_AMB > 0 "
+                  f"needs G_p > {-ax.position_stiffness / (ax.current_stiffness * spec.sensor_gain * spec.amplifier_overall_gain):.4g})",
+                  f"- Table 5.7 gains ({seed_pt[0]:g}, {seed_pt[1]:g} s): decay rate "
+                  f"{seed_dec:.3g} 1/s, K_AMB {s['table_5_7_stiffness_n_per_m']:.4g} N/m",
+                  f"- best decay rate on the grid {s['max_decay_rate_per_s']:.4g} 1/s",
+                  f"- files: gain_region_{which}.csv, gain_region_{which}.png, "
+                  f"stiffness_damping_{which}.png", ""]
+    (out_dir / "report.md").write_text("\n".join(lines))
+    return summary
