@@ -1,0 +1,148 @@
+"""Rightmost characteristic roots before and after a PPMD (seed Figs 5.9, 5.10, sec 5.2).
+
+At k_c = 67.2 MN/m and 80 rpm the seed reports a conjugate pair on the imaginary axis at 31 rad/s
+without PPMD and all roots in the left half-plane with a 15 % PPMD (30 rad/s, damping ratio 0.3).
+This study computes the roots of the linear delay model (:func:`dfwopt.drillstring.linear.pdc_model`)
+with :func:`dfwopt.dde.eigenvalues` for the seed's axial model, and for the fuller model
+(torsion, linearised Stribeck friction and the linearised state-dependent delay), and reports
+what the model gives beside the seed's sentence (SPEC.md sec 4). It also finds the smallest
+mass ratio with the same tuning that makes the model stable there.
+Outputs: ``roots.csv``, ``eigenvalues.png``, ``report.md``.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .. import dde  # noqa: E402
+from ..drillstring.linear import axial_ppmd_batch, pdc_model  # noqa: E402
+from ..drillstring.params import BHA, PPMD, PDCBit, rpm_to_rad_s  # noqa: E402
+from ..recording import atomic_write  # noqa: E402
+from ..report import Doc  # noqa: E402
+
+__all__ = ["run", "minimum_stabilising_ratio"]
+
+
+def minimum_stabilising_ratio(bha_mass, k_c, tau, natural_frequency, damping_ratio,
+                              ratios) -> tuple[float, np.ndarray]:
+    """Smallest of ``ratios`` whose PPMD gives a negative abscissa (nan if none), and all
+    abscissas [1/s] (4-state axial model, batch)."""
+    ratios = np.asarray(ratios, float)
+    mf = ratios * bha_mass
+    A0, A1, t = axial_ppmd_batch(bha_mass, k_c, tau, mf, mf * natural_frequency**2,
+                                 2 * damping_ratio * mf * natural_frequency)
+    alpha = dde.spectral_abscissa_batch(A0, A1, t, n_rigid=1)
+    ok = np.flatnonzero(alpha < 0)
+    return (float(ratios[ok[0]]) if ok.size else math.nan), alpha
+
+
+def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
+    p = dict(params)
+    k_c = float(p.get("formation_stiffness_n_per_m", 67.2e6))
+    rpm = float(p.get("speed_rpm", 80.0))
+    ratio = float(p.get("ppmd_mass_ratio", 0.15))
+    wn = float(p.get("ppmd_natural_frequency_rad_per_s", 30.0))
+    zeta = float(p.get("ppmd_damping_ratio", 0.3))
+    n_roots = int(p.get("n_roots", 12))
+    bha = BHA()
+    bit = PDCBit().with_stiffness(k_c)
+    w = rpm_to_rad_s(rpm)
+    ppmd = PPMD.from_ratios(bha.mass, ratio, wn, zeta)
+    cases = [
+        ("no PPMD (seed Fig 5.9)", pdc_model(bha, bit, w, torsion=False),
+         "unstable; rightmost pair on the imaginary axis at 31 rad/s"),
+        (f"{ratio:.0%} PPMD (seed Fig 5.10)", pdc_model(bha, bit, w, ppmd=ppmd, torsion=False),
+         "stable; the pair migrated into the left half-plane"),
+        ("no PPMD, torsion + Stribeck + delay linearised",
+         pdc_model(bha, bit, w, linearise_delay=True, stribeck=True), "-"),
+        (f"{ratio:.0%} PPMD, torsion + Stribeck + delay linearised",
+         pdc_model(bha, bit, w, ppmd=ppmd, linearise_delay=True, stribeck=True), "-"),
+    ]
+    results = []
+    for name, model, seed in cases:
+        r = model.eigenvalues(n_roots=n_roots, return_info=True)
+        ev = np.linalg.eigvals(dde.generator_matrix(model.A0, list(model.A1), list(model.tau),
+                                                    r.N))
+        results.append((name, model, seed, r, ev))
+
+    step = 0.05 if quick else 0.01
+    ratios = np.arange(step, 1.0 + 1e-9, step)
+    r_min, _ = minimum_stabilising_ratio(bha.mass, k_c, bit.delay(w), wn, zeta, ratios)
+
+    rows = []
+    for name, model, _, r, _ in results:
+        for lam, res in zip(r.values, r.residuals):
+            rows.append([name, f"{lam.real:.10g}", f"{lam.imag:.10g}", f"{res:.3e}", r.N])
+    buf = io.StringIO()
+    wr = csv.writer(buf)
+    wr.writerow(["case", "real_per_s", "imag_rad_per_s", "residual", "chebyshev_degree"])
+    wr.writerows(rows)
+    atomic_write(out_dir / "roots.csv", buf.getvalue())
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), sharey=True)
+    for ax, (name, model, _, r, ev) in zip(axes, results[:2]):
+        ax.plot(r.values.real, r.values.imag, "o", mfc="none", color="C3", ms=8,
+                label="Newton-refined roots")
+        ax.plot(ev.real, ev.imag, ".", ms=3, color="k", label=f"eigenvalues of A_N (N={r.N})")
+        ax.annotate("rigid mode s = 0 (removed)", (0, 0), (-55, 8), fontsize=7,
+                    arrowprops={"arrowstyle": "->", "lw": 0.6})
+        ax.axvline(0, color="k", lw=0.8)
+        ax.set_xlim(-60, 10)
+        ax.set_ylim(-160, 160)
+        ax.set_title(f"{name}\nabscissa {r.abscissa:+.4f} 1/s")
+        ax.set_xlabel("real part [1/s]")
+        ax.legend(fontsize=7, loc="lower left")
+    axes[0].set_ylabel("imaginary part [rad/s]")
+    fig.tight_layout()
+    b = io.BytesIO()
+    fig.savefig(b, format="png", dpi=110)
+    plt.close(fig)
+    atomic_write(out_dir / "eigenvalues.png", b.getvalue())
+
+    doc = Doc("Rightmost roots before and after a PPMD (seed Figs 5.9, 5.10)")
+    doc.p(f"Operating point: k_c = {k_c / 1e6:.1f} MN/m, {rpm:g} rpm (tau = "
+          f"{bit.delay(w) * 1e3:.2f} ms), BHA of Table 5.1; PPMD {ratio:.0%} of the BHA mass, "
+          f"{wn:g} rad/s, damping ratio {zeta:g} (m_f = {ppmd.mass:,.0f} kg, "
+          f"k_f = {ppmd.stiffness / 1e6:.2f} MN/m, c_f = {ppmd.damping / 1e3:.1f} kN s/m). "
+          "Roots from the Chebyshev discretisation, Newton-refined; the rigid root s = 0 "
+          "removed by its eigenvector.")
+    table = []
+    for name, model, seed, r, _ in results:
+        top = r.values[0]
+        table.append([name, len(model.state_names), f"{r.abscissa:+.4f}",
+                      f"{abs(top.imag):.2f}", "stable" if r.abscissa < 0 else "unstable", seed,
+                      f"{r.residuals.max():.1e}", r.N])
+    doc.table(["case", "states", "abscissa [1/s]", "frequency [rad/s]", "model", "seed says",
+               "max residual", "N"], table)
+    a_seed = results[1][3].abscissa
+    doc.p(f"The seed's claim that the {ratio:.0%} PPMD stabilises this point is not what its "
+          f"linear model gives: the abscissa is {a_seed:+.4f} 1/s "
+          f"({'stable' if a_seed < 0 else 'unstable, though much less so than without it'}). "
+          f"With the same tuning the model needs a mass ratio of at least {r_min:.2f} "
+          f"(searched in steps of {step:g}). The seed's 31 rad/s (from a 0.2 s period in its "
+          f"Fig 5.8) compares with {abs(results[0][3].values[0].imag):.2f} rad/s here; the "
+          f"no-PPMD onset frequency is sqrt(2 k_c/m) = {math.sqrt(2 * k_c / bha.mass):.2f} rad/s. "
+          "Report, do not tune: these numbers are what the model gives (SPEC.md sec 4).")
+    doc.figure(out_dir / "eigenvalues.png", "Eigenvalues of A_N (dots) and Newton-refined roots (circles)")
+    atomic_write(out_dir / "report.md", doc.to_markdown())
+    return {
+        "formation_stiffness_n_per_m": k_c, "speed_rpm": rpm,
+        "abscissa_no_ppmd_per_s": results[0][3].abscissa,
+        "abscissa_ppmd_per_s": results[1][3].abscissa,
+        "abscissa_full_no_ppmd_per_s": results[2][3].abscissa,
+        "abscissa_full_ppmd_per_s": results[3][3].abscissa,
+        "frequency_no_ppmd_rad_per_s": float(abs(results[0][3].values[0].imag)),
+        "seed_frequency_rad_per_s": 31.0,
+        "seed_says_ppmd_stable": True,
+        "model_says_ppmd_stable": bool(a_seed < 0),
+        "minimum_stabilising_mass_ratio": r_min,
+        "converged": all(r.converged for _, _, _, r, _ in results),
+    }
