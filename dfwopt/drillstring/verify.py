@@ -26,7 +26,7 @@ from ..verify import Check, Verdict
 from .params import BHA, PPMD, PDCBit, RollerConeBit, rad_s_to_rpm
 from .sim import simulate
 
-__all__ = ["VibrationThresholds", "verify_candidates", "SCENARIOS"]
+__all__ = ["VibrationThresholds", "verify_candidates", "onset_speed", "SCENARIOS"]
 
 SCENARIOS = ("steady", "startup")
 
@@ -124,3 +124,39 @@ def verify_candidates(bha: BHA, bit: PDCBit | RollerConeBit,
         verdicts.append(Verdict(stage=stage, candidate=label, checks=tuple(checks),
                                 diverged=bool(notes), note="; ".join(notes)))
     return verdicts
+
+
+def onset_speed(bha: BHA, bit: PDCBit | RollerConeBit, formation_stiffness: float,
+                lo_rad_s: float, hi_rad_s: float, *, tol_rad_s: float = 0.05,
+                per_round: int = 7, perturbation_m_per_s: float = 5e-4, t_end: float = 20.0,
+                **attachments) -> float:
+    """Lowest stable top-drive speed [rad/s] in ``[lo, hi]``, by batched bisection.
+
+    A speed is *stable* when the steady state kicked by ``perturbation_m_per_s`` (small: the
+    linear regime) has decayed in the steady window, i.e. the window's axial velocity
+    amplitude is below the kick. Each round simulates ``per_round`` speeds inside the current
+    bracket in one batch and keeps the sub-interval where stability sets in, so the bracket
+    shrinks by ``per_round + 1`` per round. Requires ``lo`` unstable and ``hi`` stable.
+    Compare with the linear closed form ``60/(n pi) sqrt(2 k_c/m)`` rpm (SPEC sec 3.3).
+    """
+    if not 0 < lo_rad_s < hi_rad_s:
+        raise ValueError("lo_rad_s, hi_rad_s: need 0 < lo < hi")
+
+    def stable(speeds):
+        r = simulate(bha, bit, speeds, formation_stiffness=np.full(len(speeds),
+                     formation_stiffness), perturbation_m_per_s=perturbation_m_per_s,
+                     t_end=t_end, record=False, **attachments)
+        return r.metrics.axial_velocity_amplitude_mm_per_s * 1e-3 < perturbation_m_per_s
+
+    ends = stable(np.array([lo_rad_s, hi_rad_s]))
+    if ends[0] or not ends[1]:
+        raise ValueError(f"onset_speed: need an unstable lo and a stable hi; got stable = "
+                         f"{bool(ends[0])} at lo, {bool(ends[1])} at hi")
+    lo, hi = lo_rad_s, hi_rad_s
+    while hi - lo > tol_rad_s:
+        grid = np.linspace(lo, hi, per_round + 2)[1:-1]
+        ok = stable(grid)
+        first = int(np.argmax(ok)) if ok.any() else per_round
+        hi = grid[first] if first < per_round else hi
+        lo = grid[first - 1] if first > 0 else lo
+    return 0.5 * (lo + hi)

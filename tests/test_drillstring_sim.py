@@ -1,0 +1,292 @@
+"""Nonlinear drillstring simulator: closed forms, the seed's tables (stated tolerances), the
+linear onset, properties of the stick/slip and divergence handling, and the verification API."""
+import math
+
+import numpy as np
+import pytest
+
+from dfwopt.drillstring.metrics import (axial_velocity_amplitude, dominant_frequency,
+                                        off_bottom_fraction, stick_slip_severity)
+from dfwopt.drillstring.params import (BHA, PPMD, PDCBit, RollerConeBit, ShockAbsorber,
+                                       rad_s_to_rpm, rpm_to_rad_s)
+from dfwopt.drillstring.sim import (Lateral, LinearActuator, ProofMasses, simulate,
+                                    steady_state)
+from dfwopt.drillstring.verify import VibrationThresholds, onset_speed, verify_candidates
+
+BHA0 = BHA()
+PDC = PDCBit()
+UNIVERSAL = PPMD.from_ratios(BHA0.mass, 0.15, 30.0, 0.3)  # seed sec 5.2
+
+
+def rpm(*r):
+    return rpm_to_rad_s(np.array(r, float))
+
+
+def linear_onset_rpm(k_c, m=BHA0.mass, n=8):
+    """Closed-form onset of m x'' + k_c (x - x(t - tau)) = 0 (SPEC sec 3.3)."""
+    return 60.0 / (n * math.pi) * math.sqrt(2.0 * k_c / m)
+
+
+# ---------------------------------------------------------------- steady state, integration
+def test_steady_state_is_an_equilibrium_and_drills_at_the_closed_form_rop():
+    w = rpm_to_rad_s(140.0)
+    ss = steady_state(BHA0, PDC, w, 80e6)
+    # d = (W0 - a l sigma)/(a zeta eps): eps scaled so that a zeta eps n = 80 MN/m
+    d = (100e3 - 0.15 * 5e-3 * 112e6) / (80e6 / 8)
+    assert ss["depth_of_cut_m"] == pytest.approx(d, rel=1e-12)
+    r = simulate(BHA0, PDC, [w], formation_stiffness=[80e6], perturbation_m_per_s=0.0,
+                 t_end=4.0)
+    assert not r.diverged[0]
+    assert r.metrics.mean_rop_m_per_s[0] == pytest.approx(d * w / (2 * math.pi), rel=1e-6)
+    assert np.allclose(r.wob[0], 100e3, rtol=1e-6)
+    assert np.allclose(r.bit_speed[0], w, rtol=1e-6)
+    assert r.metrics.axial_velocity_amplitude_mm_per_s[0] < 1e-6
+
+
+def test_step_halving_changes_limit_cycle_metrics_little():
+    """2 ms -> 1 ms: axial amplitude and peak WOB within 3 %, the (small, 5-14 %) stick-slip
+    severity within 10 % (bounce events are resolved to one step, so these converge at
+    first order, not RK4's fourth)."""
+    kw = dict(formation_stiffness=[120e6, 120e6], t_end=20.0, record=False)
+    a = simulate(BHA0, PDC, rpm(80, 120), dt=2e-3, **kw).metrics
+    b = simulate(BHA0, PDC, rpm(80, 120), dt=1e-3, **kw).metrics
+    for name, tol in (("axial_velocity_amplitude_mm_per_s", 0.03), ("peak_wob_n", 0.03),
+                      ("stick_slip_severity", 0.10)):
+        assert np.allclose(getattr(a, name), getattr(b, name), rtol=tol), name
+
+
+def test_batch_equals_runs_one_at_a_time_and_is_deterministic():
+    speeds = rpm(70, 100, 140)
+    kc = [120e6, 80e6, 160e6]
+    ppmds = [None, UNIVERSAL, None]
+    batch = simulate(BHA0, PDC, speeds, formation_stiffness=kc, ppmd=ppmds, t_end=6.0)
+    for i in range(3):
+        one = simulate(BHA0, PDC, speeds[i:i + 1], formation_stiffness=kc[i:i + 1],
+                       ppmd=ppmds[i], t_end=6.0, dt=batch.dt)
+        np.testing.assert_array_equal(one.axial_velocity[0], batch.axial_velocity[i])
+
+
+def test_kernel_metrics_equal_the_definitions_on_the_histories():
+    r = simulate(BHA0, PDC, rpm(60, 90), formation_stiffness=[120e6, 120e6], t_end=10.0)
+    m, win = r.metrics, r.metrics.window_s
+    np.testing.assert_allclose(m.axial_velocity_amplitude_mm_per_s,
+                               1e3 * axial_velocity_amplitude(r.t, r.axial_velocity, win),
+                               rtol=1e-9)
+    np.testing.assert_allclose(m.stick_slip_severity,
+                               stick_slip_severity(r.t, r.bit_speed, win), rtol=1e-3)
+    np.testing.assert_allclose(m.off_bottom_fraction,
+                               off_bottom_fraction(r.t, r.depth_of_cut, win), atol=1e-3)
+    assert np.all(m.off_bottom_fraction > 0.3)  # these bounce
+
+
+# ---------------------------------------------------------------- the seed's Table 6.1 pattern
+def test_table_6_1_low_speed_bounces_and_140_rpm_is_quiet():
+    """Table 6.1: > 40 mm/s at 60-80 rpm for all k_c; < 1 mm/s at 140 rpm for 80 and
+    120 MN/m (kicked by 2 mm/s, so the amplitude really decayed)."""
+    kc = np.repeat([80e6, 120e6, 160e6], 2)
+    r = simulate(BHA0, PDC, rpm(60, 80, 60, 80, 60, 80), formation_stiffness=kc, record=False)
+    assert np.all(r.metrics.axial_velocity_amplitude_mm_per_s > 40.0)
+    q = simulate(BHA0, PDC, rpm(140, 140), formation_stiffness=[80e6, 120e6],
+                 perturbation_m_per_s=2e-3, record=False)
+    assert np.all(q.metrics.axial_velocity_amplitude_mm_per_s < 1.0)
+    assert np.all(q.metrics.off_bottom_fraction == 0.0)
+
+
+def test_onset_speed_agrees_with_the_linear_closed_form_within_10_percent():
+    kc = 120e6
+    lin = linear_onset_rpm(kc)  # 125.4 rpm
+    w = onset_speed(BHA0, PDC, kc, rpm_to_rad_s(0.8 * lin), rpm_to_rad_s(1.2 * lin),
+                    tol_rad_s=0.1)
+    assert rad_s_to_rpm(w) == pytest.approx(lin, rel=0.10)
+
+
+def test_limit_cycle_frequency_below_onset_is_the_linear_crossing_frequency():
+    """Just below onset the limit cycle oscillates near pi/tau (within 15 %)."""
+    kc = 120e6
+    w = rpm_to_rad_s(0.97 * linear_onset_rpm(kc))
+    r = simulate(BHA0, PDC, [w], formation_stiffness=[kc], perturbation_m_per_s=5e-4,
+                 t_end=30.0)
+    tau = PDC.delay(w)
+    assert r.metrics.axial_velocity_amplitude_mm_per_s[0] > 5.0  # it did grow
+    assert dominant_frequency(r.t, r.axial_velocity[0], 10.0) == pytest.approx(
+        math.pi / tau, rel=0.15)
+
+
+def test_coulomb_and_stribeck_give_nearly_the_same_response():
+    """Figs 3.7-3.8: at 50 and 65 rpm the bit speed is almost the same with Coulomb and
+    Stribeck friction (the depth of cut dominates): amplitude and stick-slip within 15 %."""
+    kw = dict(formation_stiffness=[134.4e6, 134.4e6], record=False)
+    s = simulate(BHA0, PDC, rpm(50, 65), **kw).metrics
+    c = simulate(BHA0, PDCBit(friction_law="coulomb"), rpm(50, 65), **kw).metrics
+    np.testing.assert_allclose(c.axial_velocity_amplitude_mm_per_s,
+                               s.axial_velocity_amplitude_mm_per_s, rtol=0.15)
+    np.testing.assert_allclose(c.stick_slip_severity, s.stick_slip_severity, rtol=0.15)
+
+
+def test_universal_ppmd_reduces_the_amplitude_from_60_to_130_rpm():
+    speeds = rpm(*range(60, 131, 10))
+    kc = np.full(speeds.size, 160e6)  # unstable at all these speeds (onset ~145 rpm)
+    bare = simulate(BHA0, PDC, speeds, formation_stiffness=kc, record=False).metrics
+    damped = simulate(BHA0, PDC, speeds, formation_stiffness=kc, ppmd=UNIVERSAL,
+                      record=False).metrics
+    assert np.all(damped.axial_velocity_amplitude_mm_per_s <
+                  0.97 * bare.axial_velocity_amplitude_mm_per_s)
+
+
+# ---------------------------------------------------------------- sticking, start-up
+def test_startup_sticks_then_rotates_without_backward_spin():
+    r = simulate(BHA0, PDC, rpm(60), formation_stiffness=[120e6], initial="startup",
+                 t_end=8.0)
+    w, phi = r.bit_speed[0], r.bit_angle[0]
+    assert w[0] == 0.0 and np.all(w >= 0.0)
+    assert np.all(np.diff(phi) >= 0.0)
+    stuck_until = r.t[np.argmax(w > 0)]
+    # it stays stuck until the drill pipe is wound up beyond the cutting torque (> 0.1 s)
+    assert 0.1 < stuck_until < 2.0
+    assert r.metrics.stick_slip_severity[0] > 0.2
+
+
+# ---------------------------------------------------------------- attachments
+def test_proof_mass_module_equals_the_ppmd_and_an_actuator_can_replace_its_spring():
+    f = UNIVERSAL
+    ref = simulate(BHA0, PDC, rpm(80), formation_stiffness=[120e6], ppmd=f, t_end=6.0)
+    pm = simulate(BHA0, PDC, rpm(80), formation_stiffness=[120e6], t_end=6.0, dt=ref.dt,
+                  proof_masses=ProofMasses([f.mass], [f.stiffness], [f.damping]))
+    np.testing.assert_allclose(pm.axial_velocity, ref.axial_velocity, rtol=1e-9, atol=1e-12)
+    act = LinearActuator(A=np.zeros((0, 0)), B=np.zeros((0, 2)), C=np.zeros(0),
+                         D=[-f.stiffness, -f.damping])
+    pa = simulate(BHA0, PDC, rpm(80), formation_stiffness=[120e6], t_end=6.0, dt=ref.dt,
+                  proof_masses=ProofMasses([f.mass], [0.0], [0.0], actuator=act))
+    np.testing.assert_allclose(pa.axial_velocity, ref.axial_velocity, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(pa.proof_mass_displacement[0, 0],
+                               pm.proof_mass_displacement[0, 0], atol=1e-12)
+
+
+def test_first_order_actuator_lag_changes_the_response():
+    f = UNIVERSAL
+    lag = 5e-3  # s: u' = (-u - k r - c r') / lag
+    act = LinearActuator(A=[[-1 / lag]], B=[[-f.stiffness / lag, -f.damping / lag]], C=[1.0],
+                         D=[0.0, 0.0])
+    a = simulate(BHA0, PDC, rpm(80), formation_stiffness=[120e6], record=False,
+                 proof_masses=ProofMasses([f.mass], [0.0], [0.0], actuator=act))
+    b = simulate(BHA0, PDC, rpm(80), formation_stiffness=[120e6], record=False, ppmd=f)
+    assert not a.diverged[0]
+    assert abs(a.metrics.axial_velocity_amplitude_mm_per_s[0] -
+               b.metrics.axial_velocity_amplitude_mm_per_s[0]) > 0.1
+
+
+def test_shock_absorber_holds_the_static_preload_in_steady_drilling():
+    w_abs = 2 * math.pi * 50.0  # 50 Hz, critically damped: a stable tuning in this model
+    sa = ShockAbsorber(stiffness=200 * w_abs**2, damping=2 * 1.0 * 200 * w_abs)
+    r = simulate(BHA0, PDC, rpm(140), formation_stiffness=[80e6], shock_absorber=sa,
+                 perturbation_m_per_s=0.0, t_end=4.0)
+    assert r.dt < 2e-3  # the step follows the absorber's frequency
+    deflection = r.bit_position[0] - r.axial_position[0]
+    assert np.allclose(deflection, -100e3 / sa.stiffness, rtol=1e-6)
+    assert r.metrics.axial_velocity_amplitude_mm_per_s[0] < 1e-6
+
+
+def test_unsprung_mass_raises_the_linear_onset():
+    # with 50 % more mass the onset scales as 1/sqrt(1.5): 125 -> 102 rpm; 115 rpm is stable
+    a = simulate(BHA0, PDC, rpm(115, 115), formation_stiffness=[120e6, 120e6],
+                 unsprung_mass=[0.0, 0.5 * BHA0.mass], perturbation_m_per_s=5e-4,
+                 record=False).metrics.axial_velocity_amplitude_mm_per_s
+    assert a[0] > 5.0 and a[1] < 0.5
+
+
+# ---------------------------------------------------------------- roller cone
+def test_roller_cone_amplitudes_and_ppmd_reduction_follow_tables_6_3_and_6_4():
+    """From start-up: amplitudes of Table 6.3's order (30-100 mm/s) and the 15 % PPMD removes
+    more than 60 % of them (Table 6.4: 71-95 %; here 83 % at 60 rpm falling to 64 % at 140 rpm,
+    since the PPMD damps the free vibration but not the once-per-revolution forced part)."""
+    speeds = rpm(60, 100, 140)
+    rc = RollerConeBit(formation_stiffness=120e6)
+    bare = simulate(BHA0, rc, speeds, initial="startup", record=False).metrics
+    damp = simulate(BHA0, rc, speeds, initial="startup", ppmd=UNIVERSAL, record=False).metrics
+    a, b = bare.axial_velocity_amplitude_mm_per_s, damp.axial_velocity_amplitude_mm_per_s
+    assert np.all((a > 30.0) & (a < 100.0))
+    assert np.all(1.0 - b / a > 0.6)
+
+
+def test_roller_cone_drills_at_the_rop_law():
+    w = rpm_to_rad_s(180.0)
+    rc = RollerConeBit()
+    assert rc.rop(100e3, w) == pytest.approx(5.67e-3, rel=0.01)
+    r = simulate(BHA0, rc, [w], ppmd=UNIVERSAL, record=False)
+    assert r.metrics.mean_rop_m_per_s[0] == pytest.approx(rc.rop(100e3, w), rel=0.02)
+
+
+# ---------------------------------------------------------------- lateral
+def test_unbalance_response_without_contact_is_the_forced_response():
+    lat = Lateral(stiffness=3.5e6, damping=1e5, eccentricity=1e-4, clearance=1.0,
+                  wob_inclination=0.0)
+    w = rpm_to_rad_s(140.0)
+    r = simulate(BHA0, PDC, [w], formation_stiffness=[80e6], lateral=lat,
+                 perturbation_m_per_s=0.0, t_end=20.0)
+    m = BHA0.mass
+    amp = m * 1e-4 * w**2 / abs(lat.stiffness - m * w**2 + 1j * lat.damping * w)
+    y = r.lateral_y[0, r.t > 15.0]
+    assert 0.5 * (y.max() - y.min()) == pytest.approx(amp, rel=0.01)
+
+
+def test_wellbore_contact_limits_the_orbit_to_the_clearance():
+    """Free, the 5 mm unbalance orbit is 6.1 mm; a 5 mm clearance with a stiff wall holds it
+    to within 0.5 mm of the wall; frictionless, the orbit rolls on the wall at constant r."""
+    kw = dict(formation_stiffness=[80e6], t_end=20.0)
+    free = Lateral(eccentricity=5e-3, clearance=1.0, damping=1e5, wob_inclination=0.0)
+    r = simulate(BHA0, PDC, rpm(140), lateral=free, **kw)
+    r_free = np.hypot(r.lateral_y[0], r.lateral_z[0])[r.t > 15].max()
+    assert r_free > 6e-3
+    wall = Lateral(eccentricity=5e-3, clearance=5e-3, damping=1e5, contact_stiffness=1e10,
+                   wob_inclination=0.0)
+    r = simulate(BHA0, PDC, rpm(140), lateral=wall, **kw)
+    rad = np.hypot(r.lateral_y[0], r.lateral_z[0])[r.t > 15]
+    assert 5e-3 < rad.max() < 5.5e-3
+    slick = Lateral(eccentricity=5e-3, clearance=5e-3, damping=1e5, contact_stiffness=1e9,
+                    wall_friction=0.0, wob_inclination=0.0)
+    r = simulate(BHA0, PDC, rpm(140), lateral=slick, **kw)
+    rad = np.hypot(r.lateral_y[0], r.lateral_z[0])[r.t > 15]
+    assert 5e-3 < rad.min() and rad.max() - rad.min() < 1e-5
+
+
+# ---------------------------------------------------------------- robustness
+def test_blow_up_and_history_overflow_are_reported_not_raised():
+    r = simulate(BHA0, PDC, rpm(60, 60, 120), formation_stiffness=[120e6] * 3,
+                 initial=["steady", "startup", "steady"], perturbation_m_per_s=[80.0, 0, 1e-3],
+                 max_delay_s=0.2, t_end=5.0)
+    assert list(r.diverged) == [True, True, False]
+    assert r.status_text(0).startswith("blew up")
+    assert r.status_text(1).startswith("delay longer")
+    for name in ("axial_velocity_amplitude_mm_per_s", "stick_slip_severity", "peak_wob_n"):
+        v = getattr(r.metrics, name)
+        assert not np.isnan(v).any()
+        assert np.all(np.isinf(v[:2]))
+
+
+def test_bad_arguments_raise_value_errors_naming_them():
+    with pytest.raises(ValueError, match="speed_rad_s"):
+        simulate(BHA0, PDC, [-1.0])
+    with pytest.raises(ValueError, match="initial"):
+        simulate(BHA0, PDC, rpm(100), initial="hot")
+    with pytest.raises(ValueError, match="ppmd"):
+        simulate(BHA0, PDC, rpm(100, 120), ppmd=[UNIVERSAL])
+    with pytest.raises(ValueError, match="formation_stiffness"):
+        simulate(BHA0, PDC, rpm(100), formation_stiffness=[-5.0])
+
+
+# ---------------------------------------------------------------- verification API
+def test_verification_names_the_failing_metric_point_and_scenario():
+    ops = [(rpm_to_rad_s(80.0), 120e6), (rpm_to_rad_s(120.0), 120e6),
+           (rpm_to_rad_s(140.0), 80e6)]
+    bare, ppmd = verify_candidates(BHA0, PDC, [None, UNIVERSAL], ops, VibrationThresholds(),
+                                   names=["bare", "universal"])
+    assert not bare.passed and not ppmd.passed
+    failed = {(c.name, c.scenario) for c in bare.checks if not c.passed}
+    assert ("axial_velocity_amplitude @ 80 rpm, k_c 120 MN/m", "startup") in failed
+    assert not any("140 rpm" in n for n, _ in failed)
+    # bistability: the universal PPMD quiets the kicked steady state at 120 rpm but not the
+    # start-up, and the verdict says so
+    f120 = {c.scenario for c in ppmd.checks if not c.passed and "120 rpm" in c.name}
+    assert f120 == {"startup"}
+    ok = verify_candidates(BHA0, PDC, [UNIVERSAL], ops[2:], VibrationThresholds())[0]
+    assert ok.passed and ok.reason == "passed"
