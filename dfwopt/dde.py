@@ -568,7 +568,7 @@ def eigenvalues(A0, A1, tau, N: int | None = None, n_rigid: int = 0, *,
         ev = _eig_rightmost(a0, a1, t, N, R, k)[0]
         change, n_ok = math.nan, True
     else:
-        N = int(_choose_N(a0, a1, t)[0])
+        N = min(int(_choose_N(a0, a1, t)[0]), int(N_max))
         prev = _eig_rightmost(a0, a1, t, N, R, k)[0]
         n_ok, change = False, math.inf
         while N + _N_STEP <= N_max:
@@ -634,7 +634,7 @@ class BatchInfo:
 
 
 def spectral_abscissa_batch(A0, A1, tau, n_rigid: int = 0, *, rigid_modes=None,
-                            N: int | None = None, n_refine: int = 4,
+                            N: int | None = None, n_refine: int = 4, N_max: int = 128,
                             return_info: bool = False):
     """Spectral abscissas [1/s] of many delay systems at once.
 
@@ -652,6 +652,8 @@ def spectral_abscissa_batch(A0, A1, tau, n_rigid: int = 0, *, rigid_modes=None,
         (module docstring), points grouped by degree.
     n_refine : int
         Number of rightmost eigenvalues of A_N refined by Newton per point.
+    N_max : int
+        Cap on the automatic degree (a :class:`ConvergenceWarning` says when it binds).
     return_info : bool
         Also return a :class:`BatchInfo`.
 
@@ -667,6 +669,11 @@ def spectral_abscissa_batch(A0, A1, tau, n_rigid: int = 0, *, rigid_modes=None,
     R = _rigid_basis(A0, A1, n_rigid, rigid_modes)
     if N is None:
         Ns = _choose_N(A0, A1, tau)
+        if np.any(Ns > N_max):
+            warnings.warn(f"spectral_abscissa_batch: {int((Ns > N_max).sum())} point(s) need "
+                          f"N > N_max = {N_max} (long delay relative to the dynamics); capped, "
+                          "see BatchInfo.N", ConvergenceWarning, stacklevel=2)
+            Ns = np.minimum(Ns, N_max)
     else:
         cheb(N)
         Ns = np.full(P, int(N))
@@ -756,8 +763,10 @@ def delay_crossings(A0, A1, n_rigid: int = 0) -> Crossings:
     -------
     Crossings
     """
-    A0 = np.asarray(A0, dtype=float)
-    A1 = np.asarray(A1, dtype=float)
+    A0, A1 = np.asarray(A0), np.asarray(A1)
+    if np.iscomplexobj(A0) or np.iscomplexobj(A1):
+        raise ValueError("A0, A1: D-subdivision needs real matrices")
+    A0, A1 = A0.astype(float), A1.astype(float)
     if A0.ndim == 2:
         A0, A1 = A0[None], A1[None]
     A0, A1b, _ = _batch(A0, A1, np.ones(A0.shape[0]))
@@ -861,8 +870,10 @@ def stability_grid(A0, A1, tau, n_rigid: int = 0, *, rigid_modes=None) -> Stabil
         Exact root counts from the crossing delays (module docstring), anchored in each column
         at a Newton-refined point half-way to the first crossing.
     """
-    A0 = np.asarray(A0, dtype=float)
-    A1 = np.asarray(A1, dtype=float)
+    A0, A1 = np.asarray(A0), np.asarray(A1)
+    if np.iscomplexobj(A0) or np.iscomplexobj(A1):
+        raise ValueError("A0, A1: the chart path needs real matrices")
+    A0, A1 = A0.astype(float), A1.astype(float)
     if A0.ndim != 3:
         raise ValueError(f"A0: must have shape (C, m, m), got {A0.shape}")
     C = A0.shape[0]

@@ -247,3 +247,12 @@ def test_unconverged_N_is_reported():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert dde.eigenvalues(A0, A1, 0.3, n_rigid=1, return_info=True).converged
+
+
+@pytest.mark.slow
+def test_chart_path_agrees_with_newton_on_2000_points():
+    from dfwopt.studies.stability_chart import chart, check_sample
+    ch = chart(np.linspace(20e6, 200e6, 200), np.linspace(40, 200, 301), [0.0, 0.1, 0.15, 0.2])
+    assert ch.consistent.all()
+    chk = check_sample(ch, 2000, seed=3)
+    assert chk["disagreements"] == 0
