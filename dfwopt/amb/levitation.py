@@ -248,6 +248,7 @@ class LevitationRun:
     saturation_time_s: float
     simulated_time_s: float
     diverged: bool
+    touchdown: bool = False
     note: str = ""
     meta: dict = field(default_factory=dict)
 
@@ -261,7 +262,8 @@ class LevitationRun:
                 "peak_voltage_v": float(self.peak_voltage_v.max()),
                 "peak_voltage_demand_v": float(self.peak_voltage_demand_v.max()),
                 "saturation_time_s": float(self.saturation_time_s),
-                "simulated_time_s": float(self.simulated_time_s), "diverged": self.diverged}
+                "simulated_time_s": float(self.simulated_time_s), "diverged": self.diverged,
+                "touchdown": self.touchdown}
 
 
 def initial_state(loop: ClosedLoop, rotor: FlywheelRotor, spin: float, eccentricity: float,
@@ -304,7 +306,7 @@ def simulate(rotor: FlywheelRotor, radial, axial, spin: float, motion: BHAMotion
         Keep every k-th step in the histories.
     stop_at : float
         Stop when a relative displacement exceeds this [m] (the rotor is on its catcher
-        bearings long before); the run is then flagged ``diverged``.
+        bearings long before): ``touchdown``; ``diverged`` means a non-finite state.
     """
     if not (v_sat > 0 and i_sat > 0):
         raise ValueError("v_sat and i_sat must be > 0")
@@ -346,14 +348,18 @@ def simulate(rotor: FlywheelRotor, radial, axial, spin: float, motion: BHAMotion
     nrec = done // record_every + 1
     rec = rec[:nrec]
     sig = {name: rec[:, 5 * k:5 * k + 5] for k, name in enumerate(RECORDED)}
-    if diverged:
-        note = (note + "; " if note else "") + \
-            f"relative displacement passed {stop_at:.3g} m at t = {t[done]:.4g} s"
+    stopped = bool(diverged)
+    diverged = stopped and not np.all(np.isfinite(prel))
+    if stopped:
+        note = (note + "; " if note else "") + (
+            "non-finite state" if diverged else "touchdown: relative displacement passed "
+            f"{stop_at:.3g} m") + f" at t = {t[done]:.4g} s"
     return LevitationRun(t=t[:done + 1:record_every][:nrec], signals=sig,
                          peak_relative_displacement_m=prel, peak_orbit_m=porb,
                          peak_current_a=pi, peak_voltage_v=pv, peak_voltage_demand_v=pvd,
                          saturation_time_s=nsat * h, simulated_time_s=done * h,
-                         diverged=bool(diverged), note=note,
+                         diverged=bool(diverged), touchdown=stopped and not diverged,
+                         note=note,
                          meta={"steps": int(done), "h_s": h, "n_states": loop.n})
 
 

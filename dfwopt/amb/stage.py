@@ -160,8 +160,8 @@ def run_amb_stage(spec: AMBSpec, rotor: FlywheelRotor, bha_motion: BHAMotion | N
             runs[sc] = run
             m = run.metrics()
             metrics[sc] = m
-            if run.diverged:
-                diverged = True
+            diverged = diverged or run.diverged
+            if run.note:
                 notes.append(f"{sc}: {run.note}")
             for key in ("a", "b", "axial"):
                 checks.append(Check(f"peak_relative_displacement_{key}",

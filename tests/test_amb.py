@@ -1,0 +1,323 @@
+"""Tests of dfwopt.amb: the seed's Table 5.7 loop, its blocks, NLP, certificate and simulator."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+import scipy.signal
+
+from dfwopt.amb import blocks
+from dfwopt.amb.certificate import certify_decay_rate
+from dfwopt.amb.gains import noise_rms, select_gains, smoothed_abscissa, subsystem_affine
+from dfwopt.amb.levitation import BHAMotion, discretise, harmonic_bha_motion, simulate
+from dfwopt.amb.loop import (AXIAL, RADIAL, axis_params, closed_loop, equivalent_damping,
+                             equivalent_stiffness, iso_zone, spectral_abscissa)
+from dfwopt.amb.rotor import FlywheelRotor, radial_rotor_matrices
+from dfwopt.amb.spec import AMBSpec
+from dfwopt.errors import InfeasibleError, ProblemError, VerificationError
+from dfwopt.schema import build
+
+SPEC = AMBSpec()
+ROTOR = FlywheelRotor.seed()
+
+
+def table_loop(spec=SPEC, **kw):
+    return closed_loop(ROTOR, axis_params(spec, "radial"), axis_params(spec, "axial"),
+                       spec.spin_speed, **kw)
+
+
+# ----------------------------------------------------------------------------- seed numbers
+@pytest.mark.parametrize("which, k_ref, c_ref", [("radial", 6.23e5, 2.63e4),
+                                                  ("axial", 5.82e7, 2.06e4)])
+def test_equivalent_stiffness_and_damping_match_seed(which, k_ref, c_ref):
+    """(5.2), (5.3) with Table 5.7 give the seed's section 5.4/5.5 values (3 digits)."""
+    ax = getattr(SPEC, which)
+    K = equivalent_stiffness(ax.proportional_gain, ax.current_stiffness,
+                             SPEC.amplifier_overall_gain, SPEC.sensor_gain, ax.position_stiffness)
+    C = equivalent_damping(ax.derivative_gain, ax.current_stiffness,
+                           SPEC.amplifier_overall_gain, SPEC.sensor_gain)
+    assert K == pytest.approx(k_ref, rel=2e-3)
+    assert C == pytest.approx(c_ref, rel=2e-3)
+    assert ax.position_stiffness < 0
+
+
+def test_table_5_7_loop_is_stable_radially_and_axially_at_30000_rpm():
+    loop = table_loop()
+    assert SPEC.spin_speed == pytest.approx(30000 * math.pi / 30)
+    radial = spectral_abscissa(loop.subsystem_matrix(RADIAL))
+    axial = spectral_abscissa(loop.subsystem_matrix(AXIAL))
+    assert radial < -20.0 and axial < -5.0
+    # the subsystems are exactly the uncoupled blocks of the full loop
+    full = np.sort_complex(np.linalg.eigvals(loop.A))
+    parts = np.sort_complex(np.concatenate([np.linalg.eigvals(loop.subsystem_matrix(RADIAL)),
+                                            np.linalg.eigvals(loop.subsystem_matrix(AXIAL))]))
+    assert np.allclose(full, parts, rtol=1e-8, atol=1e-6)
+
+
+def test_reversed_or_too_small_gains_destabilise():
+    """The sign convention matters: negative gains, or G_p below -K_x/(K_i K_s), are unstable."""
+    for gp, gd in ((-0.75, -0.0024), (0.6, 0.0024)):
+        loop = closed_loop(ROTOR, axis_params(SPEC, "radial", gp, gd), axis_params(SPEC, "axial"),
+                           SPEC.spin_speed)
+        assert spectral_abscissa(loop.subsystem_matrix(RADIAL)) > 0
+
+
+def test_axial_loop_matches_python_control_interconnection():
+    """The hand-assembled axial loop has the poles of control.feedback(plant, controller)."""
+    control = pytest.importorskip("control")
+    p = axis_params(SPEC, "axial")
+    sens = control.ss(*blocks.position_sensor(p.k_s, p.tau_s))
+    ctrl = control.ss(*p.controller())
+    amp = control.ss(*blocks.power_amplifier(p.k_pa, p.gamma, p.inductance, p.resistance))
+    plant = control.tf([-p.k_i], [ROTOR.mass, 0.0, p.k_x])   # z / i with f = -K_i i - K_x z
+    loop = control.feedback(plant, amp * ctrl * sens, sign=+1)  # e = +v_s (module docstring)
+    ref = np.sort_complex(control.poles(loop))
+    ours = np.sort_complex(np.linalg.eigvals(table_loop().subsystem_matrix(AXIAL)))
+    assert ref.size == ours.size
+    assert np.allclose(ref, ours, rtol=1e-6)
+
+
+# ----------------------------------------------------------------------------- blocks
+def test_pd_rolloff_is_eq_2_7():
+    gp, gd, tau = 0.75, 0.0024, 1 / 13000
+    w = np.array([1.0, 300.0, 5000.0, 4e4])
+    s = 1j * w
+    ref = ((gd / tau**2 + gp / tau) * s + gp / tau**2) / (s**2 + 2 / tau * s + 1 / tau**2)
+    assert np.allclose(blocks.freqresp(blocks.pd_rolloff(gp, gd, tau), w), ref, rtol=1e-12)
+
+
+def test_notch_lead_lag_amplifier_sensor_closed_forms():
+    wf = 2 * math.pi * 500
+    nf = blocks.notch(wf, 20.0)
+    assert abs(blocks.freqresp(nf, wf)[0]) < 1e-9
+    assert blocks.freqresp(nf, 0.0)[0] == pytest.approx(1.0, abs=1e-12)
+    # -3 dB width of the notch is wf / Q
+    assert abs(blocks.freqresp(nf, wf * (math.sqrt(1 + 1 / 1600) + 1 / 40))[0]) == \
+        pytest.approx(1 / math.sqrt(2), rel=1e-6)
+    ll = blocks.lead_lag(2.0, 100.0, 400.0)
+    assert blocks.freqresp(ll, 0.0)[0].real == pytest.approx(0.5)
+    pa = blocks.power_amplifier(942.0, 0.997, 0.15, 2.0)
+    assert blocks.freqresp(pa, 0.0)[0].real == pytest.approx(942 / (2 + 0.997 * 942))
+    ps = blocks.position_sensor(7840.0, 1 / 31000)
+    assert abs(blocks.freqresp(ps, 31000.0)[0]) == pytest.approx(7840 / math.sqrt(2))
+    assert blocks.actuator_force(1.0, 1e-4, 1400.0, -7.609e6) == pytest.approx(-1400 + 760.9)
+    with pytest.raises(ValueError, match="tau"):
+        blocks.pd_rolloff(1.0, 1.0, -1.0)
+
+
+def test_axial_sensitivity_at_low_frequency_is_static_closed_form():
+    """|S(0)| = 1/|1 - beta|, beta = -G_p K_s K_i k_PA/(R + gamma k_PA) / K_x (ISO 14839-3)."""
+    loop = table_loop()
+    p = axis_params(SPEC, "axial")
+    H = loop.freqresp("v_c", "d", [1e-3])[0, 4, 4]
+    S = abs(1 + H * p.k_pa)
+    beta = -p.gp * p.k_s * p.k_i * (p.k_pa / (p.resistance + p.gamma * p.k_pa)) / p.k_x
+    assert S == pytest.approx(1 / abs(1 - beta), rel=1e-4)
+    assert [iso_zone(x) for x in (2.9, 3.5, 4.5, 5.1)] == ["A", "B", "C", "D"]
+
+
+# ----------------------------------------------------------------------------- rotor
+def test_hollow_cylinder_inertias_and_conical_whirl_closed_form():
+    r = FlywheelRotor.from_hollow_cylinder(0.1, 0.05, 1.0, 8000.0, bearing_offset=0.1)
+    m = 8000 * math.pi * (0.01 - 0.0025)
+    assert r.mass == pytest.approx(m)
+    assert r.polar_inertia == pytest.approx(m * 0.0125 / 2)
+    assert r.transverse_inertia == pytest.approx(m * (3 * 0.0125 + 1) / 12)
+    assert r.bearing_a_position == pytest.approx(0.4) and r.bearing_b_position == -0.4
+    # springs k at A and B: conical whirl It w^2 -+ Ip W w - 2 k a^2 = 0
+    k, spin = 1e6, 3000.0
+    M, G = radial_rotor_matrices(r, spin)
+    T = r.bearing_matrix()
+    K = T.T @ (k * np.eye(4)) @ T
+    A = np.block([[np.zeros((4, 4)), np.eye(4)],
+                  [-np.linalg.solve(M, K), -np.linalg.solve(M, G)]])
+    w = np.sort(np.abs(np.linalg.eigvals(A).imag))[::2]
+    kt, it, ip = 2 * k * 0.16, r.transverse_inertia, r.polar_inertia
+    conical = sorted([(ip * spin + math.sqrt((ip * spin)**2 + 4 * it * kt)) / (2 * it),
+                      (-ip * spin + math.sqrt((ip * spin)**2 + 4 * it * kt)) / (2 * it)])
+    assert np.allclose(sorted([w[0], w[2], w[3]]), sorted(conical + [math.sqrt(2 * k / m)]),
+                       rtol=1e-9)
+    with pytest.raises(ValueError, match="inner_radius"):
+        FlywheelRotor.from_hollow_cylinder(0.05, 0.1, 1.0, 8000.0)
+
+
+def test_seed_rotor_is_table_5_6():
+    assert ROTOR.mass == 132.0
+    assert 2 * ROTOR.outer_radius / 0.0254 == pytest.approx(6.9)
+    assert 2 * ROTOR.inner_radius / 0.0254 == pytest.approx(4.9)
+    assert ROTOR.length / 0.3048 == pytest.approx(4.4)
+
+
+# ----------------------------------------------------------------------------- spec
+def test_spec_builds_from_toml_with_units_and_rejects_bad_keys():
+    s = build(AMBSpec, {"spin_speed": "30000 rpm", "catcher_clearance": "0.35 mm",
+                        "radial": {"derivative_gain": "2.4 ms"}, "objective": "min_displacement"},
+              "x.toml", "amb")
+    assert s.spin_speed == pytest.approx(3141.5926535)
+    assert s.radial.derivative_gain == pytest.approx(0.0024)
+    assert s.axial.proportional_gain == 6.0 and s.catcher_clearance == pytest.approx(3.5e-4)
+    with pytest.raises(ProblemError, match="amb.radial.position_stiffness"):
+        build(AMBSpec, {"radial": {"position_stiffness": "7e6 N/m"}}, "x.toml", "amb")
+    with pytest.raises(ProblemError, match="did you mean 'decay_rate'"):
+        build(AMBSpec, {"decay_rat": 10}, "x.toml", "amb")
+    with pytest.raises(ProblemError, match="unknown scenario"):
+        build(AMBSpec, {"scenarios": ["nominal", "earthquake"]}, "x.toml", "amb")
+
+
+# ----------------------------------------------------------------------------- NLP pieces
+def test_eigenvalue_and_noise_gradients_match_finite_differences():
+    aff = subsystem_affine(SPEC, ROTOR, AXIAL)
+    g0 = np.array([6.0, 0.00181])
+    Bn = aff.B["n"][:, [4]]
+    for k, h in ((0, 1e-6), (1, 1e-9)):
+        g1 = g0.copy()
+        g1[k] += h
+        v0, d0 = smoothed_abscissa(aff.A(g0), list(aff.dA), 2.0)
+        v1, _ = smoothed_abscissa(aff.A(g1), list(aff.dA), 2.0)
+        assert d0[k] == pytest.approx((v1 - v0) / h, rel=1e-4)
+        f = lambda g: noise_rms(aff.A(g), list(aff.dA), Bn, aff.C("v_pa", g)[4],  # noqa: E731
+                                [aff.dC["v_pa"][j][4] for j in (0, 1)], 1e-9)
+        n0, dn = f(g0)
+        assert dn[k] == pytest.approx((f(g1)[0] - n0) / h, rel=1e-3)
+    assert smoothed_abscissa(aff.A(g0), list(aff.dA), 2.0)[0] >= \
+        spectral_abscissa(aff.A(g0))
+
+
+def test_gain_nlp_meets_its_constraints():
+    d = select_gains(SPEC, ROTOR)
+    assert d.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    loop = closed_loop(ROTOR, axis_params(SPEC, "radial", d.radial_gp, d.radial_gd),
+                       axis_params(SPEC, "axial", d.axial_gp, d.axial_gd), SPEC.spin_speed)
+    for part in (RADIAL, AXIAL):
+        assert -spectral_abscissa(loop.subsystem_matrix(part)) >= SPEC.decay_rate * (1 - 1e-6)
+    for name, c in d.constraints.items():
+        assert c["value"] <= c["limit"] + 1e-6 * max(1.0, abs(c["limit"])), name
+    # the objective moved the design: stiffer than Table 5.7 in both subsystems
+    assert d.radial_gp > SPEC.radial.proportional_gain
+    assert d.axial_gd > SPEC.axial.derivative_gain  # Table 5.7 axial decays at 7 1/s only
+
+
+def test_gain_nlp_reports_an_infeasible_decay_rate():
+    with pytest.raises(InfeasibleError, match="decay_rate") as exc:
+        select_gains(dataclasses.replace(SPEC, decay_rate=2000.0), ROTOR, max_iter=60)
+    assert exc.value.exit_code == 3
+    assert any(v.name.startswith("decay_rate") and v.amount > 0 for v in exc.value.violations)
+
+
+# ----------------------------------------------------------------------------- certificate
+def test_lmi_certificate_brackets_the_axial_decay_rate():
+    A = table_loop().subsystem_matrix(AXIAL)
+    decay = -spectral_abscissa(A)  # 7.07 1/s
+    ok = certify_decay_rate(A, 0.7 * decay)
+    assert ok.passed and ok.lmi_max_eig <= -0.5 and ok.p_min_eig >= 0.5
+    assert 0.7 * decay < ok.certified_decay_rate_per_s <= decay + 1e-6
+    assert not certify_decay_rate(A, 1.2 * decay).passed
+
+
+# ----------------------------------------------------------------------------- simulation
+def test_discretisation_is_exact_zoh_and_foh():
+    loop = table_loop()
+    h = 2e-5
+    d = discretise(loop, h)
+    Phi = scipy.linalg.expm(loop.A * h)
+    assert np.linalg.norm(d.Phi - Phi) <= 1e-10 * np.linalg.norm(Phi)
+    Bz = np.hstack([loop.B["n"], loop.B["d"]])
+    zoh = scipy.signal.cont2discrete((loop.A, Bz, np.eye(loop.n), 0), h, "zoh")[1]
+    assert np.linalg.norm(np.hstack([d.Gn, d.Gd]) - zoh) <= 1e-9 * np.linalg.norm(zoh)
+    # FOH weights sum to the ZOH matrix of the same input
+    Bw = np.hstack([loop.B["u"], loop.B["f"]])
+    zw = scipy.signal.cont2discrete((loop.A, Bw, np.eye(loop.n), 0), h, "zoh")[1]
+    assert np.linalg.norm(d.G0 + d.G1 - zw) <= 1e-9 * np.linalg.norm(zw)
+
+
+def _run(duration, motion=None, **kw):
+    motion = motion or harmonic_bha_motion(duration, SPEC.top_drive_speed, 0.0, 0.0)
+    args = dict(eccentricity=SPEC.eccentricity, v_sat=SPEC.voltage_limit,
+                i_sat=SPEC.current_limit, duration=duration, h=SPEC.time_step)
+    args.update(kw)
+    return simulate(ROTOR, axis_params(SPEC, "radial"), axis_params(SPEC, "axial"),
+                    SPEC.spin_speed, motion, **args)
+
+
+def test_unbalance_orbit_equals_linear_steady_state():
+    """Started in the steady whirl, the nonlinear run (unsaturated) keeps its amplitude."""
+    run = _run(0.02)
+    loop = table_loop()
+    F = ROTOR.mass * SPEC.eccentricity * SPEC.spin_speed**2 * np.array([1, -1j, 0, 0, 0])
+    H = loop.freqresp("y_rel", "f", [SPEC.spin_speed])[0] @ F
+    # 100 steps per revolution: first-order hold of the sinusoidal force, sampled peaks
+    assert run.peak_orbit_m[0] == pytest.approx(abs(H[0]), rel=5e-3)
+    assert run.saturation_time_s == 0.0 and not run.diverged
+
+
+def test_bha_whirl_response_and_voltage_saturation():
+    lat = 2e-3
+    mo = harmonic_bha_motion(0.6, SPEC.top_drive_speed, lat, 0.0)
+    run = _run(0.6, mo, eccentricity=0.0)
+    loop = table_loop()
+    U = lat * np.array([1, -1j, 1, -1j, 0])
+    H = loop.freqresp("y_rel", "u", [SPEC.top_drive_speed])[0] @ U
+    assert run.peak_orbit_m[0] == pytest.approx(abs(H[0]), rel=0.05)  # after a short transient
+    sat = _run(0.05, v_sat=0.02)  # the unbalance alone asks for about 0.04 V
+    assert sat.peak_voltage_v.max() == pytest.approx(0.02)
+    assert sat.saturation_time_s > 0 and sat.peak_voltage_demand_v.max() > 0.02
+
+
+def test_unstable_gains_touch_down_in_time_domain():
+    run = simulate(ROTOR, axis_params(SPEC, "radial", 0.6, 0.0024), axis_params(SPEC, "axial"),
+                   SPEC.spin_speed, harmonic_bha_motion(0.5, SPEC.top_drive_speed, 0, 0),
+                   eccentricity=SPEC.eccentricity, v_sat=150, i_sat=20, duration=0.5,
+                   h=SPEC.time_step, stop_at=3.5e-3)
+    assert run.touchdown and not run.diverged and run.simulated_time_s < 0.5
+    assert run.peak_relative_displacement_m.max() >= 3.5e-3
+
+
+def test_bha_motion_validates_its_arrays():
+    t = np.linspace(0, 1, 5)
+    with pytest.raises(ValueError, match="lateral_a"):
+        BHAMotion(t=t, axial=np.zeros(5), lateral_a=np.zeros(5), lateral_b=np.zeros((5, 2)))
+    with pytest.raises(ValueError, match="increasing"):
+        BHAMotion(t=t[::-1], axial=np.zeros(5), lateral_a=np.zeros((5, 2)),
+                  lateral_b=np.zeros((5, 2)))
+
+
+# ----------------------------------------------------------------------------- stage
+def test_stage_quick_accepts_a_certified_verified_design():
+    from dfwopt.amb.stage import run_amb_stage
+    res = run_amb_stage(SPEC, ROTOR, quick=True)
+    d = res.to_dict()
+    for k in ("radial", "axial"):
+        assert set(d[k]) == {"gp", "gd", "stiffness_n_per_m", "damping_n_s_per_m"}
+    assert d["certificate"]["passed"] and d["certificate"]["margin_per_s"] > 0
+    assert d["decay_rate_per_s"] >= SPEC.decay_rate * (1 - 1e-6)
+    v = d["verification"]
+    assert v["peak_relative_displacement_m"] < SPEC.catcher_clearance
+    assert v["peak_current_a"] <= SPEC.current_limit and v["peak_voltage_v"] <= 150.0 + 1e-9
+    names = [c["name"] for c in d["candidates"]]
+    assert names == ["nlp", "table_5_7"]
+    ref = d["candidates"][1]
+    assert not ref["accepted"] and "decay_rate_axial" in ref["verdict"]["reason"]
+    assert d["candidates"][0]["verdict"]["passed"]
+
+
+def test_stage_raises_verification_error_when_no_candidate_survives_a_shock():
+    from dfwopt.amb.stage import run_amb_stage
+    t = np.linspace(0.0, 0.06, 601)
+    step = np.where(t > 0.01, 2e-3, 0.0)  # 2 mm lateral jolt of the BHA, far past 0.35 mm
+    mo = BHAMotion(t=t, axial=np.zeros_like(t), lateral_a=np.stack([step, 0 * t], 1),
+                   lateral_b=np.stack([step, 0 * t], 1))
+    with pytest.raises(VerificationError, match="peak_relative_displacement_a.*FAILS") as exc:
+        run_amb_stage(SPEC, ROTOR, mo, quick=True)
+    assert exc.value.exit_code == 1
+
+
+def test_gain_region_study_writes_csv_and_png(tmp_path):
+    from dfwopt.studies import amb_gain_region
+    out = amb_gain_region.run(tmp_path, {}, quick=True)
+    assert (tmp_path / "gain_region_radial.csv").exists()
+    assert (tmp_path / "gain_region_axial.png").exists()
+    assert out["radial"]["table_5_7_decay_rate_per_s"] > 20
+    assert 0 < out["axial"]["stable_fraction"] < 1
