@@ -67,7 +67,6 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -175,8 +174,8 @@ def _batch(A0, A1, tau):
         raise ValueError(f"tau: must have shape ({P},) or ({P}, {K}), got {tau.shape}")
     for name, a in (("A0", A0), ("A1", A1), ("tau", tau)):
         if not np.all(np.isfinite(a)):
-            bad = np.argwhere(~np.isfinite(a.reshape(P, -1)).all(axis=1) == 0)
-            raise ValueError(f"{name}: non-finite entries at point(s) {bad[:5, 0].tolist()}")
+            bad = np.flatnonzero(~np.isfinite(a.reshape(P, -1)).all(axis=1))
+            raise ValueError(f"{name}: non-finite entries at point(s) {bad[:5].tolist()}")
     if np.any(tau <= 0):
         bad = np.argwhere((tau <= 0).any(axis=1))[:5, 0].tolist()
         raise ValueError(f"tau: delays must be > 0 (point(s) {bad})")
@@ -223,7 +222,8 @@ def _rigid_basis(A0, A1, n_rigid: int, rigid_modes):
     if R.ndim == 2:
         R = np.broadcast_to(R, (P,) + R.shape)
     if R.shape != (P, m, n_rigid):
-        raise ValueError(f"rigid_modes: must have shape ({m}, {n_rigid}), got {np.shape(rigid_modes)}")
+        raise ValueError(f"rigid_modes: must have shape ({m}, {n_rigid}), "
+                         f"got {np.shape(rigid_modes)}")
     if not np.all(np.isfinite(R)):
         raise ValueError("rigid_modes: contains non-finite entries")
     Q, Rr = np.linalg.qr(R)
@@ -397,8 +397,8 @@ def _newton(lam0, A0, A1, tau, R):
 
     M, _, _ = char(lam)
     u, _, vh = np.linalg.svd(M)
-    b = u[:, :, -1]
-    c = vh[:, -1, :]                         # c^H v = conj(vh row)... : row of vh is v^H
+    b = u[:, :, -1]                          # left singular vector of sigma_min
+    c = vh[:, -1, :]                         # its right one, as the row c^H
     B = np.zeros((Q, m + 1, m + 1), complex)
     B[:, :m, m] = b
     B[:, m, :m] = c
@@ -406,7 +406,6 @@ def _newton(lam0, A0, A1, tau, R):
     rhs[:, m] = 1.0
     done = np.zeros(Q, bool)
     ok = np.ones(Q, bool)
-    step = np.zeros(Q, complex)
     for _ in range(_NEWTON_MAXITER):
         act = ~done
         if not act.any():
@@ -436,7 +435,6 @@ def _newton(lam0, A0, A1, tau, R):
         idx = np.flatnonzero(act)
         lam[idx[fin]] = lam_a[fin]
         ok[idx[~fin | ~good]] = False
-        step[idx] = step_a
         conv = step_a <= 1e-13 * (1.0 + np.abs(lam_a))
         done[idx[conv | ~fin | ~good]] = True
     # residual and null vector at the final lambda

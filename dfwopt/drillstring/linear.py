@@ -105,7 +105,8 @@ def stribeck_damping(bit: PDCBit, speed_rad_s):
     ``mu = mu_0 (tanh phi' + 2 phi'/(1 + phi'^2) + 0.01 phi')``, phi' in rad/s, so
     ``dT_f/dphi' = a^2/2 gamma l sigma mu_0 (sech^2 phi' + 2 (1 - phi'^2)/(1 + phi'^2)^2 + 0.01)``;
     negative (destabilising) above 1.41 rad/s, most negative near 2.26 rad/s: -76 N m s/rad
-    with Table 5.1 (the seed's Fig 4.1 reads about -60). Zero for a Coulomb bit. ``speed_rad_s`` may be an array.
+    with Table 5.1 (the seed's Fig 4.1 reads about -60). Zero for a Coulomb bit.
+    ``speed_rad_s`` may be an array.
     """
     w = np.asarray(speed_rad_s, dtype=float)
     if bit.friction_law == "coulomb":

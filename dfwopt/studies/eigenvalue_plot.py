@@ -2,8 +2,9 @@
 
 At k_c = 67.2 MN/m and 80 rpm the seed reports a conjugate pair on the imaginary axis at 31 rad/s
 without PPMD and all roots in the left half-plane with a 15 % PPMD (30 rad/s, damping ratio 0.3).
-This study computes the roots of the linear delay model (:func:`dfwopt.drillstring.linear.pdc_model`)
-with :func:`dfwopt.dde.eigenvalues` for the seed's axial model, and for the fuller model
+This study computes the roots of the linear delay model
+(:func:`dfwopt.drillstring.linear.pdc_model`) with :func:`dfwopt.dde.eigenvalues` for the
+seed's axial model, and for the fuller model
 (torsion, linearised Stribeck friction and the linearised state-dependent delay), and reports
 what the model gives beside the seed's sentence (SPEC.md sec 4). It also finds the smallest
 mass ratio with the same tuning that makes the model stable there.
@@ -131,7 +132,8 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
           f"Fig 5.8) compares with {abs(results[0][3].values[0].imag):.2f} rad/s here; the "
           f"no-PPMD onset frequency is sqrt(2 k_c/m) = {math.sqrt(2 * k_c / bha.mass):.2f} rad/s. "
           "Report, do not tune: these numbers are what the model gives (SPEC.md sec 4).")
-    doc.figure(out_dir / "eigenvalues.png", "Eigenvalues of A_N (dots) and Newton-refined roots (circles)")
+    doc.figure(out_dir / "eigenvalues.png",
+               "Eigenvalues of A_N (dots) and Newton-refined roots (circles)")
     atomic_write(out_dir / "report.md", doc.to_markdown())
     return {
         "formation_stiffness_n_per_m": k_c, "speed_rpm": rpm,
