@@ -124,7 +124,9 @@ def _system(A0, A1, tau):
     except ValueError:
         raise ValueError("A1: ragged sequence of matrices") from None
     if nd_tau == 0:
-        if nd_a1 == 3:
+        if nd_a1 == 3 and len(A1) == 1:
+            A1 = A1[0]
+        elif nd_a1 == 3:
             raise ValueError("tau: one delay per delayed matrix is needed, got a single delay "
                              f"for {len(A1)} matrices A1")
         A1s, taus = [A1], [tau]

@@ -256,3 +256,33 @@ def test_chart_path_agrees_with_newton_on_2000_points():
     assert ch.consistent.all()
     chk = check_sample(ch, 2000, seed=3)
     assert chk["disagreements"] == 0
+
+
+def test_stability_grid_counts_unstable_roots():
+    # at low speeds several pairs are unstable; the crossing count must equal the number of
+    # Newton-refined roots in the right half-plane, not just its sign
+    from dfwopt.drillstring.linear import axial_ppmd_batch
+    m, mf = 87_000.0, 0.2 * 87_000.0
+    A0, A1, _ = axial_ppmd_batch(m, [200e6, 60e6], 1.0, mf, mf * 900.0, 2 * 0.3 * 30 * mf)
+    taus = 60 / (8 * np.array([20.0, 30.0, 60.0]))
+    g = dde.stability_grid(A0, A1, taus, n_rigid=1)
+    assert g.n_unstable.max() >= 6
+    for c in range(2):
+        for j, t in enumerate(taus):
+            r = dde.eigenvalues(A0[c], A1[c], t, n_rigid=1, n_roots=16, return_info=True)
+            assert r.converged
+            assert g.n_unstable[c, j] == int((r.values.real > 0).sum())
+
+
+def test_chart_no_ppmd_boundary_is_the_closed_form():
+    from dfwopt.drillstring.linear import onset_speed_rpm
+    from dfwopt.studies.stability_chart import chart
+    k = np.linspace(20e6, 200e6, 40)
+    speeds = np.linspace(40, 200, 161)
+    ch = chart(k, speeds, [0.0, 0.15])
+    np.testing.assert_allclose(ch.onset_speed_rpm[0], onset_speed_rpm(k, 87_000.0, 8),
+                               rtol=1e-12)
+    expected = speeds[None, :] > onset_speed_rpm(k, 87_000.0, 8)[:, None]
+    assert np.array_equal(ch.stable[0], expected)
+    # the PPMD lowers the onset speed everywhere on this range
+    assert np.all(ch.onset_speed_rpm[1] < ch.onset_speed_rpm[0])
