@@ -35,7 +35,8 @@ the matrices after one diagonal similarity (Osborne balancing of ``|A_0| + sum |
 ``N = 12 + ceil(rho tau_max / 2)`` (rounded up to a multiple of 4, so that points share
 degrees) interpolates ``exp(lambda theta)`` on [-tau_max, 0] to a relative error below about 1e-6
 for every such root (Chebyshev interpolation of e^{cx}, c = |lambda| tau_max/2, errs like
-(c/2)^(N+1)/(N+1)!), close enough for Newton to converge to it: no unstable root is missed.
+(c/2)^(N+1)/(N+1)!), close enough for Newton to converge to it. (A heuristic, not a proof:
+on the stability-chart domain it gives the same refined abscissas as N = 56 to 1e-14.)
 
 *Rigid modes*: a model with ``n_rigid`` rigid-body modes has an exact root at 0 whose
 eigenfunction is a constant ``r`` with ``(A_0 + sum_k A_k) r = 0``; the constant vector
@@ -57,10 +58,13 @@ the direction of every crossing of that frequency is ``sign F'(u)`` (Cooke & van
 1986). The number of roots in the right half-plane at any tau is then the count at an anchor
 delay (Newton-refined, before the first crossing) plus two for each destabilising crossing below
 tau minus two for each stabilising one: O(number of crossing frequencies) work per grid point,
-with one small polynomial and one refined anchor per grid column. This is why the chart path is
-exact (it is the characteristic equation solved on the imaginary axis, not a discretisation)
-and about three orders of magnitude faster than eigenvalues of A_N per point; it is checked
-against :func:`spectral_abscissa_batch` in the tests, the benchmark and the study.
+with one small polynomial and one refined anchor per grid column. The chart path is therefore
+exact up to the rounding of a degree-m polynomial's roots (it solves the characteristic
+equation on the imaginary axis; nothing is discretised) and about three orders of magnitude
+faster than eigenvalues of A_N per point; it is checked against :func:`spectral_abscissa_batch`
+in the tests, the benchmark and the study. It needs one delay, a rank-one A_1, and matrices
+that do not depend on the delay (the axial PDC/PPMD model; not the Stribeck-linearised one,
+whose damping depends on the speed); it gives signs and root counts, not abscissa values.
 """
 from __future__ import annotations
 
