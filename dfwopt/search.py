@@ -1,0 +1,346 @@
+"""Optuna study machinery shared by the searches: storage, resume, workers, progress.
+
+Nothing here knows about drilling. A search is an optuna study whose trials are run by
+:func:`run_trials` in an ask/tell loop:
+
+* **Storage.** A study lives in an RDB storage: by default a SQLite file in the output directory
+  (WAL journal, so a killed process never corrupts it), or a PostgreSQL server given as
+  ``postgresql://user@host/db`` (rewritten to SQLAlchemy's ``postgresql+psycopg://``, psycopg 3).
+* **Resume.** Every finished trial is committed when it is told, so re-running the same search
+  counts the trials already done (:func:`n_done`) and runs only the rest; a run killed by SIGINT
+  marks its trials in flight FAILED, a run killed by SIGKILL leaves them RUNNING until
+  :func:`fail_orphans` finds that the process that owned them is gone.
+* **Workers.** Several processes, on one or many machines, may call :func:`run_trials` on the
+  same study; optuna's storage gives each trial a unique number. The problem that defines the
+  objective is stored in the study's user attributes (:func:`open_study`, :func:`problem_of`), so
+  a worker needs only the storage URL and the study name.
+* **Progress** goes to stderr (tqdm: trials done, best value, ETA), never to stdout.
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import math
+import os
+import signal
+import socket
+import sys
+import threading
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import optuna
+import sqlalchemy
+from optuna.trial import TrialState
+
+__all__ = ["storage_url", "sqlite_url", "open_storage", "open_study", "problem_of", "n_done",
+           "fail_orphans", "derived_seed", "run_trials", "quiet_optuna", "PROBLEM_ATTR"]
+
+PROBLEM_ATTR = "dfwopt_problem"
+_WORKER_ATTR = "dfwopt_worker"
+_DONE = (TrialState.COMPLETE, TrialState.PRUNED)
+
+
+def storage_url(url: str) -> str:
+    """The SQLAlchemy URL of a user's storage URL.
+
+    ``postgresql://`` and ``postgres://`` become ``postgresql+psycopg://`` (psycopg 3 is the
+    installed driver); ``sqlite:///`` and URLs that already name a driver pass unchanged.
+
+    Raises
+    ------
+    ValueError
+        When ``url`` is not a string of a supported scheme.
+    """
+    if not isinstance(url, str) or "://" not in url:
+        raise ValueError(f"storage: expected a URL such as sqlite:///path.db or "
+                         f"postgresql://user@host/db, got {url!r}")
+    scheme, rest = url.split("://", 1)
+    if scheme in ("postgresql", "postgres"):
+        return "postgresql+psycopg://" + rest
+    if scheme.startswith("postgresql+") or scheme == "sqlite" or scheme.startswith("mysql"):
+        return url
+    raise ValueError(f"storage: unsupported scheme {scheme!r} in {url!r} "
+                     "(use sqlite:/// or postgresql://)")
+
+
+def sqlite_url(path: Path) -> str:
+    """``sqlite:///`` URL of a database file (absolute, so that it is independent of the cwd)."""
+    return f"sqlite:///{Path(path).resolve()}"
+
+
+def _sqlite_pragmas(dbapi_connection, _record) -> None:
+    # WAL: readers do not block the writer and a killed writer leaves a consistent file;
+    # synchronous=NORMAL is durable against process death (not against power loss).
+    cur = dbapi_connection.cursor()
+    cur.execute("PRAGMA journal_mode=WAL")
+    cur.execute("PRAGMA synchronous=NORMAL")
+    cur.close()
+
+
+def open_storage(url: str) -> optuna.storages.RDBStorage:
+    """An optuna RDB storage for ``url`` (see :func:`storage_url`), creating its tables."""
+    sa_url = storage_url(url)
+    if sa_url.startswith("sqlite"):
+        db = sa_url.split("///", 1)[-1]
+        if db and db != ":memory:":
+            Path(db).parent.mkdir(parents=True, exist_ok=True)
+        storage = optuna.storages.RDBStorage(sa_url, engine_kwargs={"connect_args": {"timeout": 60}})
+        sqlalchemy.event.listen(storage.engine, "connect", _sqlite_pragmas)
+        storage.engine.dispose()  # so that every pooled connection gets the pragmas
+        return storage
+    return optuna.storages.RDBStorage(sa_url, engine_kwargs={"pool_pre_ping": True})
+
+
+def open_study(name: str, storage: optuna.storages.BaseStorage, *, directions: Sequence[str],
+               sampler: optuna.samplers.BaseSampler | None = None,
+               problem: Mapping | None = None) -> optuna.Study:
+    """Create study ``name`` or load it to resume; store or check its problem definition.
+
+    Parameters
+    ----------
+    name : str
+        Study name.
+    storage : optuna storage
+        From :func:`open_storage`.
+    directions : sequence of {"minimize", "maximize"}
+        One per objective.
+    sampler : optuna sampler, optional
+        The sampler this process uses (samplers are not stored; each process brings its own).
+    problem : mapping, optional
+        JSON-able definition of the objective. A new study stores it; an existing study must
+        hold the same one (a different problem under the same name is an error, never a
+        silent mix of trials of two problems). ``None``: join an existing study as a worker.
+
+    Raises
+    ------
+    ValueError
+        Different problem or directions under the same name, or no such study when joining.
+    """
+    exists = name in {s.study_name for s in optuna.get_all_study_summaries(storage, False)}
+    if not exists and problem is None:
+        raise ValueError(f"study {name!r}: no such study in this storage (a worker joins a study "
+                         "that `dfwopt solve --storage URL` created)")
+    study = optuna.create_study(storage=storage, sampler=sampler, study_name=name,
+                                directions=list(directions), load_if_exists=True)
+    if [d.name.lower() for d in study.directions] != [d.lower() for d in directions]:
+        raise ValueError(f"study {name!r}: stored directions {study.directions} differ from "
+                         f"{list(directions)}")
+    if problem is not None:
+        plain = json.loads(json.dumps(problem))
+        stored = study.user_attrs.get(PROBLEM_ATTR)
+        if stored is None:
+            study.set_user_attr(PROBLEM_ATTR, plain)
+        elif stored != plain:
+            raise ValueError(f"study {name!r} already holds a different problem; choose another "
+                             "study name or output directory")
+    return study
+
+
+def problem_of(study: optuna.Study) -> dict:
+    """The problem definition stored in a study by :func:`open_study`."""
+    try:
+        return study.user_attrs[PROBLEM_ATTR]
+    except KeyError:
+        raise ValueError(f"study {study.study_name!r} holds no dfwopt problem definition") from None
+
+
+def n_done(study: optuna.Study) -> int:
+    """Number of finished (complete or pruned) trials."""
+    return len(study.get_trials(deepcopy=False, states=_DONE))
+
+
+def _worker_id() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def fail_orphans(study: optuna.Study) -> int:
+    """Mark FAILED the RUNNING trials whose owning process on this host no longer exists.
+
+    A process killed by SIGKILL cannot tell the storage; its trials in flight stay RUNNING.
+    Trials owned by processes on other hosts are left alone. Returns how many were failed.
+    """
+    host = socket.gethostname()
+    n = 0
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        owner = t.user_attrs.get(_WORKER_ATTR, "")
+        h, _, pid = owner.rpartition(":")
+        if h == host and pid.isdigit() and not _pid_alive(int(pid)) and int(pid) != os.getpid():
+            study._storage.set_trial_state_values(t._trial_id, TrialState.FAIL)
+            n += 1
+    return n
+
+
+def derived_seed(seed: int, *salt: int) -> int:
+    """A 32-bit sampler seed from the user's seed and the study's state (e.g. trials done).
+
+    A resumed search must not replay the random start-up trials of the first run, so each
+    (re)start seeds its sampler with ``(seed, trials done, ...)``: deterministic, but new.
+    """
+    return int(np.random.SeedSequence([int(seed), *map(int, salt)]).generate_state(1)[0])
+
+
+@contextlib.contextmanager
+def quiet_optuna():
+    """Silence optuna's per-trial INFO logging and experimental warnings inside the block."""
+    logger = logging.getLogger("optuna")
+    level = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            yield
+    finally:
+        logger.setLevel(level)
+
+
+class _Progress:
+    """tqdm bar on stderr: trials done (of the target), best value, ETA."""
+
+    def __init__(self, study: optuna.Study, total: int | None, initial: int, desc: str,
+                 enabled: bool):
+        self.study = study
+        self.bar = None
+        if enabled:
+            from tqdm.auto import tqdm
+            self.bar = tqdm(total=total, initial=initial, desc=desc, unit="trial", file=sys.stderr,
+                            dynamic_ncols=True, leave=False, mininterval=0.5)
+        self.best = math.inf
+
+    def update(self, n: int, values: Sequence[float] | None, feasible: bool) -> None:
+        if self.bar is None:
+            return
+        if values is not None and len(values) == 1 and feasible and values[0] < self.best:
+            self.best = values[0]
+        self.bar.update(n)
+        if math.isfinite(self.best):
+            self.bar.set_postfix_str(f"best={self.best:.4g}", refresh=False)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+Objective = Callable[[list[dict]], list[tuple[Sequence[float], Mapping[str, float] | None]]]
+
+
+def run_trials(study: optuna.Study, distributions: Mapping[str, optuna.distributions.BaseDistribution],
+               evaluate: Objective, *, n_trials: int | None = None, target: int | None = None,
+               batch: int = 1, progress: bool = True, desc: str = "search") -> int:
+    """Run trials of ``study`` in an ask/tell loop; return how many this call finished.
+
+    Parameters
+    ----------
+    study : optuna.Study
+        From :func:`open_study` (its sampler is used).
+    distributions : mapping of name -> optuna distribution
+        The search space; every trial samples all of it.
+    evaluate : callable
+        ``evaluate(list_of_params) -> [(values, constraints), ...]``, one entry per params dict;
+        ``constraints`` a mapping name -> value (``<= 0`` is feasible; stored with
+        ``Trial.set_constraint``, which optuna's samplers honour) or ``None``. Evaluating a
+        batch at once lets the objective vectorise.
+    n_trials : int, optional
+        Run this many trials (a worker's share).
+    target : int, optional
+        Stop when the study holds this many finished trials, counting those of earlier runs
+        and of other workers (resume). At least one of ``n_trials`` / ``target`` is required.
+    batch : int
+        Trials asked before they are evaluated together (the sampler treats the pending ones
+        as such; TPE's constant liar).
+    progress : bool
+        Show a tqdm bar on stderr.
+
+    Notes
+    -----
+    Each trial is committed when told. A trial whose objective is not finite is told FAILED and
+    counts against ``n_trials`` (so a broken objective cannot loop forever). A first SIGINT
+    lets the batch in flight finish and be told, then raises KeyboardInterrupt; a second one
+    interrupts at once and the trials in flight are told FAILED. Finished trials are kept.
+    """
+    if n_trials is None and target is None:
+        raise ValueError("run_trials: give n_trials or target")
+    if batch < 1:
+        raise ValueError(f"run_trials: batch must be >= 1, got {batch}")
+    fail_orphans(study)
+    done0 = n_done(study)
+    todo = n_trials if n_trials is not None else max(0, target - done0)
+    if target is not None:
+        todo = min(todo, max(0, target - done0))
+    bar = _Progress(study, total=(done0 + todo), initial=done0, desc=desc, enabled=progress)
+    me = _worker_id()
+    finished = attempted = 0
+    pending: list = []
+    try:
+        with _deferred_sigint() as interrupted:
+            while attempted < todo:
+                if target is not None and n_trials is None and n_done(study) >= target:
+                    break  # other workers finished the study
+                k = min(batch, todo - attempted)
+                attempted += k
+                pending = []
+                for _ in range(k):
+                    pending.append(study.ask(dict(distributions)))
+                    pending[-1].set_user_attr(_WORKER_ATTR, me)
+                results = evaluate([t.params for t in pending])
+                for t, (values, constraints) in zip(pending, results):
+                    finished += _tell(study, t, values, constraints, bar)
+                pending = []
+                if interrupted():
+                    raise KeyboardInterrupt
+    except BaseException:
+        for t in pending:   # in flight: told FAILED (those already told refuse, harmlessly)
+            with contextlib.suppress(Exception):
+                study.tell(t, state=TrialState.FAIL)
+        raise
+    finally:
+        bar.close()
+    return finished
+
+
+def _tell(study, trial, values, constraints, bar) -> int:
+    values = [float(v) for v in values]
+    if not all(math.isfinite(v) for v in values):
+        study.tell(trial, state=TrialState.FAIL)
+        return 0
+    feasible = True
+    for key, c in (constraints or {}).items():
+        trial.set_constraint(key, float(c))        # optuna's samplers read trial.constraints
+        feasible &= float(c) <= 0.0
+    study.tell(trial, values if len(values) > 1 else values[0])
+    bar.update(1, values, feasible)
+    return 1
+
+
+@contextlib.contextmanager
+def _deferred_sigint():
+    """Defer the first SIGINT to the end of the current batch of trials (nothing is left half
+    told); a second SIGINT interrupts at once. Only in the main thread (where signals go)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: False
+        return
+    hits = []
+
+    def handler(signum, frame):
+        hits.append(signum)
+        if len(hits) > 1:
+            raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGINT, handler)
+    try:
+        yield lambda: bool(hits)
+    finally:
+        signal.signal(signal.SIGINT, old)
