@@ -59,7 +59,8 @@ from numba import njit
 
 # --- metric accumulators (acc[p, i]) -------------------------------------------------------
 (A_VMAX, A_VMIN, A_WMAX, A_WMIN, A_WSUM, A_NOFF, A_N, A_WOBMAX, A_TOBMAX, A_X0, A_X1,
- A_ACCMAX, NACC) = range(13)
+ A_ACCMAX, A_VMAX1, A_VMIN1, A_VMAX2, A_VMIN2, NACC) = range(17)
+# A_V*1 / A_V*2: axial velocity extremes over the first / second half of the window
 
 STATUS_OK, STATUS_BLOWUP, STATUS_HISTORY, STATUS_FAST = 0, 1, 2, 3
 V_LIMIT = 50.0  # m/s: an axial velocity beyond this is a blow-up
@@ -304,6 +305,7 @@ def simulate_batch(par, state0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax
     s1 = np.empty(NS)
     kk = np.zeros((4, NS))
     out = np.zeros(11)
+    k_half = (k_window + n_steps) // 2
     for p in range(P):
         pr = par[p]
         pmm, pmk, pmc = pm_m[p], pm_k[p], pm_c[p]
@@ -377,6 +379,17 @@ def simulate_batch(par, state0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax
                         acc[p, A_WMAX] = w
                         acc[p, A_WMIN] = w
                         acc[p, A_X0] = s[S_X]
+                        acc[p, A_VMAX1] = v
+                        acc[p, A_VMIN1] = v
+                    if k < k_half:
+                        acc[p, A_VMAX1] = max(acc[p, A_VMAX1], v)
+                        acc[p, A_VMIN1] = min(acc[p, A_VMIN1], v)
+                    elif k == k_half:
+                        acc[p, A_VMAX2] = v
+                        acc[p, A_VMIN2] = v
+                    else:
+                        acc[p, A_VMAX2] = max(acc[p, A_VMAX2], v)
+                        acc[p, A_VMIN2] = min(acc[p, A_VMIN2], v)
                     acc[p, A_VMAX] = max(acc[p, A_VMAX], v)
                     acc[p, A_VMIN] = min(acc[p, A_VMIN], v)
                     acc[p, A_WMAX] = max(acc[p, A_WMAX], w)

@@ -8,6 +8,10 @@ Definitions (all over the steady window ``t >= t_end - window``, the transient d
   rotation, about 1 when the bit sticks and slips to twice the mean speed.
 * **off-bottom fraction** [1]: the fraction of time steps with the bit off bottom (bit-bounce;
   PDC: depth of cut <= 0, roller cone: bit above the formation surface).
+* **amplitude growth** [1]: the axial-velocity amplitude over the second half of the window
+  divided by that over the first half, both floored at 1e-3 mm/s: < 1 decaying, 1 quiet,
+  > 1 growing (a near-onset state that has not settled; the torsional mode's slow speed swing
+  can make the bit-bounce come and go over 10-20 s).
 * **mean ROP** [m/s]: collar advance over the window divided by its length.
 * **peak WOB** [N], **peak TOB** [N m]: maxima over the window.
 
@@ -38,6 +42,7 @@ class Metrics:
     peak_wob_n: np.ndarray
     peak_tob_n_m: np.ndarray
     peak_bha_acceleration_m_per_s2: np.ndarray
+    amplitude_growth: np.ndarray
     window_s: float
 
     @classmethod
@@ -60,6 +65,8 @@ class Metrics:
             peak_wob_n=acc[:, K.A_WOBMAX].copy(),
             peak_tob_n_m=acc[:, K.A_TOBMAX].copy(),
             peak_bha_acceleration_m_per_s2=acc[:, K.A_ACCMAX].copy(),
+            amplitude_growth=np.maximum(0.5e3 * (acc[:, K.A_VMAX2] - acc[:, K.A_VMIN2]), 1e-3)
+            / np.maximum(0.5e3 * (acc[:, K.A_VMAX1] - acc[:, K.A_VMIN1]), 1e-3),
         )
         bad = np.asarray(diverged, bool) | (acc[:, K.A_N] == 0.0)
         for k, v in out.items():

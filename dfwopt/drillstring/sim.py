@@ -181,7 +181,9 @@ def default_step(natural_frequency_max: float, dt_max: float = 2e-3, h_omega: fl
     """Step [s]: ``min(dt_max, h_omega / w_max)``. RK4 is stable to h w = 2.8 and its phase
     error per period is below 1e-4 at h w = 0.25; the 2 ms cap keeps the blade delay
     (>= 2 pi/(n w)) many steps long and resolves bit-bounce contact events to a few percent
-    of the ~0.15-0.2 s limit-cycle period."""
+    of the ~0.15-0.2 s limit-cycle period. :func:`simulate` takes ``w_max`` as the largest
+    of sqrt(k/m) over the batch's sub-systems and c/(4 m) of its dampers (an overdamped mode
+    need only be stable, h c/m <= 1, not resolved)."""
     return min(dt_max, h_omega / natural_frequency_max)
 
 
@@ -352,10 +354,10 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
                 raise ValueError(f"shock_absorber[{p}]: expected ShockAbsorber or None")
             pr[K.P_HASA], pr[K.P_MA], pr[K.P_KA], pr[K.P_CA] = 1.0, a.mass, a.stiffness, a.damping
             w_fast[p] = max(w_fast[p], math.sqrt((a.stiffness + kc[p]) / a.mass),
-                            (a.damping / a.mass))
+                            0.25 * a.damping / a.mass)
         if M:
-            w_fast[p] = max(w_fast[p], float(np.max(np.sqrt((pm_k[p] + 0) / pm_m[p]))),
-                            float(np.max(pm_c[p] / pm_m[p])))
+            w_fast[p] = max(w_fast[p], float(np.max(np.sqrt(pm_k[p] / pm_m[p]))),
+                            0.25 * float(np.max(pm_c[p] / pm_m[p])))
         if lat is not None:
             pr[K.P_HASL] = 1.0
             pr[K.P_KL], pr[K.P_CL] = lat.stiffness, lat.damping

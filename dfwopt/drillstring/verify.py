@@ -40,6 +40,8 @@ class VibrationThresholds:
                                             "(half peak-to-peak) of the collar")
     max_stick_slip_severity: float = q("1", 0.1, ge=0.0, doc="(max-min)/(2 mean) bit speed")
     max_off_bottom_fraction: float = q("1", 0.0, ge=0.0, doc="fraction of time off bottom")
+    max_amplitude_growth: float = q("1", 1.0, doc="amplitude over the window's second half / "
+                                    "first half (both floored at 1e-3 mm/s)")
 
 
 def _describe_point(speed_rad_s, k_c):
@@ -119,6 +121,8 @@ def verify_candidates(bha: BHA, bit: PDCBit | RollerConeBit,
                           thresholds.max_stick_slip_severity, "", scenario=scen),
                     Check(f"off_bottom_fraction @ {where}", float(m.off_bottom_fraction[i]),
                           thresholds.max_off_bottom_fraction, "", scenario=scen),
+                    Check(f"amplitude_growth @ {where}", float(m.amplitude_growth[i]),
+                          thresholds.max_amplitude_growth, "", scenario=scen),
                 ]
         label = names[c] if names is not None else f"candidate {c}"
         verdicts.append(Verdict(stage=stage, candidate=label, checks=tuple(checks),
