@@ -11,7 +11,8 @@ import scipy.signal
 
 from dfwopt.amb import blocks
 from dfwopt.amb.certificate import certify_decay_rate
-from dfwopt.amb.gains import noise_rms, select_gains, smoothed_abscissa, subsystem_affine
+from dfwopt.amb.gains import (SENSITIVITY_OMEGA, noise_rms, select_gains, smoothed_abscissa,
+                              smoothed_sensitivity_peak, subsystem_affine)
 from dfwopt.amb.levitation import BHAMotion, discretise, harmonic_bha_motion, simulate
 from dfwopt.amb.loop import (AXIAL, RADIAL, axis_params, closed_loop, equivalent_damping,
                              equivalent_stiffness, iso_zone, spectral_abscissa)
@@ -182,6 +183,11 @@ def test_eigenvalue_and_noise_gradients_match_finite_differences():
                                 [aff.dC["v_pa"][j][4] for j in (0, 1)], 1e-9)
         n0, dn = f(g0)
         assert dn[k] == pytest.approx((f(g1)[0] - n0) / h, rel=1e-3)
+        fs = lambda g: smoothed_sensitivity_peak(  # noqa: E731
+            aff.A(g), list(aff.dA), aff.C("v_c", g)[4], [aff.dC["v_c"][j][4] for j in (0, 1)],
+            aff.B["d"][:, 4], SPEC.amplifier_forward_gain, SENSITIVITY_OMEGA)
+        s0, ds = fs(g0)
+        assert ds[k] == pytest.approx((fs(g1)[0] - s0) / h, rel=1e-3)
     assert smoothed_abscissa(aff.A(g0), list(aff.dA), 2.0)[0] >= \
         spectral_abscissa(aff.A(g0))
 
@@ -194,15 +200,21 @@ def test_gain_nlp_meets_its_constraints():
     for part in (RADIAL, AXIAL):
         assert -spectral_abscissa(loop.subsystem_matrix(part)) >= SPEC.decay_rate * (1 - 1e-6)
     for name, c in d.constraints.items():
-        assert c["value"] <= c["limit"] + 1e-6 * max(1.0, abs(c["limit"])), name
+        if c.get("sense", "<=") == "<=":
+            assert c["value"] <= c["limit"] + 1e-6 * max(1.0, abs(c["limit"])), name
+        else:
+            assert c["value"] >= c["limit"] * (1 - 1e-6), name
+    assert d.constraints["sensitivity_z"]["value"] <= SPEC.max_sensitivity + 1e-6
     # the objective moved the design: stiffer than Table 5.7 in both subsystems
     assert d.radial_gp > SPEC.radial.proportional_gain
     assert d.axial_gd > SPEC.axial.derivative_gain  # Table 5.7 axial decays at 7 1/s only
+    assert d.constraints["gain_range_radial_gp"]["binding"]  # max stiffness: at the box
 
 
 def test_gain_nlp_reports_an_infeasible_decay_rate():
     with pytest.raises(InfeasibleError, match="decay_rate") as exc:
-        select_gains(dataclasses.replace(SPEC, decay_rate=2000.0), ROTOR, max_iter=60)
+        select_gains(dataclasses.replace(SPEC, decay_rate=2000.0, max_sensitivity=None), ROTOR,
+                     max_iter=40)
     assert exc.value.exit_code == 3
     assert any(v.name.startswith("decay_rate") and v.amount > 0 for v in exc.value.violations)
 

@@ -1,10 +1,13 @@
 """Lyapunov certificate of a decay rate: the LMI ``A^T P + P A + 2 alpha P < 0``, ``P > 0``.
 
-Solved with cvxpy + Clarabel in well-conditioned coordinates: the real Schur form
-``A = Z U Z^T`` (Z orthogonal) diagonally balanced, ``A_b = S^-1 Z^T A Z S``
-(:func:`scipy.linalg.matrix_balance` on U; powers of two). The loop's eigenvalues span
-7 .. 3e4 1/s and its entries 1 .. 1e13, so the LMI in the original coordinates is beyond the
-solver; the LMI is invariant under the congruence ``P = Z S^-T P_b S^-1 Z^T``. Normalised as ``P_b >= I``,
+Solved with cvxpy + Clarabel in well-conditioned coordinates: ``A`` diagonally balanced
+(``A_1 = D_1^-1 A D_1``), its real Schur form ``A_1 = Z U Z^T`` (Z orthogonal), balanced
+again, ``A_b = D_2^-1 U D_2`` (:func:`scipy.linalg.matrix_balance`, powers of two). The
+loop's eigenvalues span 7 .. 3e4 1/s and its entries 1 .. 1e13, so the LMI in the original
+coordinates is beyond the solver; the LMI is invariant under the congruence
+``P = T^-T P_b T^-1``, ``T = D_1 Z D_2``. The transformation's rounding error ``E``
+(``D_2^-1 Z^T A_1 Z D_2 = A_b + E``) is computed and the re-check below absorbs it
+(``+ 2 |P_b| |E|``). Normalised as ``P_b >= I``,
 ``A_b^T P_b + P_b A_b + 2 alpha P_b <= -I``, minimising ``lambda_max(P_b)``. Then every
 trajectory satisfies ``V' <= -(2 alpha + 1 / lambda_max) V`` for ``V = x^T P_b x``, so the
 certified decay rate is ``alpha + 1 / (2 lambda_max(P_b))``. The returned ``P_b`` and the
@@ -31,7 +34,8 @@ class Certificate:
     """Outcome of :func:`certify_decay_rate`.
 
     ``margin_per_s`` is the certified decay rate in excess of ``alpha`` (> 0 when passed);
-    ``lmi_max_eig`` and ``p_min_eig`` are the numpy re-check of the returned ``P_b``.
+    ``lmi_max_eig`` (including the transformation error term) and ``p_min_eig`` are the numpy
+    re-check of the returned ``P_b``; ``schur_residual`` is ``|E| / |A_b|``.
     """
 
     passed: bool
@@ -77,10 +81,17 @@ def certify_decay_rate(A: np.ndarray, alpha: float, *, check_tol: float = 0.5) -
     if not alpha >= 0:
         raise ValueError(f"alpha must be >= 0, got {alpha!r}")
     n = A.shape[0]
-    U, Z = scipy.linalg.schur(A, output="real")
-    # backward error of the (backward-stable) Schur factorisation, reported with the result
-    schur_residual = float(np.linalg.norm(Z @ U @ Z.T - A) / max(np.linalg.norm(A), 1e-300))
-    Ab, _ = scipy.linalg.matrix_balance(U, permute=False)
+    # 1. balance A (powers of two: exact), 2. real Schur form, 3. balance U (grading the
+    # strictly upper part down). Balancing first matters: the raw loop has entries up to 1e13
+    # and repeated (x/y) eigenvalues, whose Schur form would be wrong by O(1e2) 1/s.
+    A1, _ = scipy.linalg.matrix_balance(A, permute=False)
+    U, Z = scipy.linalg.schur(A1, output="real")
+    _, (d2, _) = scipy.linalg.matrix_balance(U, permute=False, separate=True)
+    Ab = U * d2[None, :] / d2[:, None]
+    # the matrix actually certified is Ab; the loop's in these coordinates is Ab + E
+    E = (Z.T @ A1 @ Z) * d2[None, :] / d2[:, None] - Ab
+    e_norm = float(np.linalg.norm(E, 2))
+    schur_residual = e_norm / max(float(np.linalg.norm(Ab, 2)), 1e-300)
     P = cp.Variable((n, n), symmetric=True)
     t = cp.Variable()
     Ia = np.eye(n)
@@ -105,8 +116,11 @@ def certify_decay_rate(A: np.ndarray, alpha: float, *, check_tol: float = 0.5) -
     lmi_max = float(np.linalg.eigvalsh(0.5 * (L + L.T)).max())
     pe = np.linalg.eigvalsh(Pb)
     pmin, pmax = float(pe.min()), float(pe.max())
-    ok = lmi_max <= -check_tol and pmin >= check_tol and schur_residual < 1e-10
-    # certified rate from the re-checked numbers: LMI <= lmi_max I <= (lmi_max / pmax) P
-    margin = -lmi_max / (2.0 * pmax) if pmax > 0 else float("nan")
+    # robust to the transformation error: (Ab+E)^T P + P (Ab+E) + 2 a P <= lmi_max + 2|P||E|
+    lmi_robust = lmi_max + 2.0 * pmax * e_norm
+    ok = lmi_robust <= -check_tol and pmin >= check_tol
+    # certified rate from the re-checked numbers: LMI <= lmi_robust I <= (lmi_robust / pmax) P
+    margin = -lmi_robust / (2.0 * pmax) if pmax > 0 else float("nan")
+    lmi_max = lmi_robust
     return Certificate(bool(ok), float(alpha), float(alpha + margin), float(margin), lmi_max,
                        pmin, pmax, n, status, dt, schur_residual)

@@ -25,6 +25,10 @@ Constraints (every one labelled; ``g <= limit``):
     the closed-loop frequency responses (CasADi symbolic linear solves), plus for the voltage
     three times its RMS due to the sensor noise (an H2 norm: Lyapunov equations in the
     callback, gradient by the adjoint Lyapunov equation).
+``sensitivity_{xA,xB,z}``
+    the smoothed peak of each axis's output sensitivity (ISO 14839-3) over 1 Hz - 5 kHz
+    ``<= max_sensitivity`` (when set; 3 = zone A, 4 = zone B), in a callback with the
+    gradient from the resolvent.
 
 Objective (``AMBSpec.objective``): ``max_stiffness`` maximises
 ``(K/K_ref + C/C_ref)`` summed over radial and axial (5.2, 5.3, refs = Table 5.7);
@@ -44,8 +48,11 @@ from ..errors import InfeasibleError, Violation
 from .loop import AXIAL, RADIAL, axis_params, closed_loop, equivalent_damping, \
     equivalent_stiffness
 
+#: Frequencies of the sensitivity constraint [rad/s]: 1 Hz - 5 kHz.
+SENSITIVITY_OMEGA = 2 * np.pi * np.logspace(0.0, np.log10(5000.0), 160)
+
 __all__ = ["GainDesign", "Disturbance", "design_disturbances", "select_gains",
-           "smoothed_abscissa", "noise_rms", "subsystem_affine", "AffineLoop"]
+           "smoothed_abscissa", "smoothed_sensitivity_peak", "noise_rms", "subsystem_affine", "AffineLoop"]
 
 
 # --------------------------------------------------------------------------- numpy models
@@ -108,6 +115,35 @@ def noise_rms(A: np.ndarray, directions, Bn: np.ndarray, c: np.ndarray, c_direct
                      for Ak, c_k in zip(directions, ck)])
     sd = math.sqrt(var)
     return sd, dvar / (2.0 * sd)
+
+
+def smoothed_sensitivity_peak(A, directions, c, c_directions, b, gain, omega,
+                              temperature: float = 0.05):
+    """Smoothed peak over ``omega`` of ``|S(j w)| = |1 + gain c (j w I - A)^-1 b|`` and its
+    gradient (``A = A_0 + sum p_k A_k``, ``c = c_0 + sum p_k c_k``).
+
+    ``S`` is one axis's output sensitivity (ISO 14839-3) with the test signal at the
+    amplifier input (``b`` its column of ``B_d``, ``gain = k_PA``). The peak is
+    ``T log sum exp(|S_i| / T)`` (>= the sampled max, smooth).
+    """
+    n = A.shape[0]
+    I = np.eye(n)
+    mags, grads = [], []
+    for w in np.atleast_1d(omega):
+        M = 1j * w * I - A
+        lu = scipy.linalg.lu_factor(M)
+        x = scipy.linalg.lu_solve(lu, b)
+        y = scipy.linalg.lu_solve(lu, c, trans=1)
+        S = 1.0 + gain * (c @ x)
+        dS = np.array([gain * (ck @ x + y @ (Ak @ x)) for Ak, ck in zip(directions,
+                                                                       c_directions)])
+        m = abs(S)
+        mags.append(m)
+        grads.append((S.conjugate() * dS).real / max(m, 1e-300))
+    mags, grads = np.array(mags), np.array(grads)
+    top = mags.max()
+    e = np.exp((mags - top) / temperature)
+    return float(top + temperature * math.log(e.sum())), (e / e.sum()) @ grads
 
 
 class _ScalarCallback(ca.Callback):
@@ -373,6 +409,20 @@ def select_gains(spec, rotor, *, smoothing: float = 2.0, max_iter: int = 200) ->
                 keep.append(cbn)
                 vexpr = vexpr + cbn(p[k])
             cons[f"voltage_{AXES[ax]}"] = (vexpr, spec.voltage_limit, "V", spec.voltage_limit)
+            if spec.max_sensitivity is not None and ax in (0, 2, 4):  # xA, xB: y by symmetry
+                bd = aff.B["d"][:, ax]
+
+                def sens(ps, amat=amat, dirs=dirs, cmat=cmat, ax=ax, aff=aff, gref=gref,
+                         bd=bd):
+                    return smoothed_sensitivity_peak(
+                        amat(ps), dirs, cmat("v_c", ps)[ax],
+                        [aff.dC["v_c"][j][ax] * gref[j] for j in (0, 1)], bd,
+                        spec.amplifier_forward_gain, SENSITIVITY_OMEGA)
+
+                cbs = _ScalarCallback(f"sensitivity_{AXES[ax]}", sens, 2)
+                keep.append(cbs)
+                cons[f"sensitivity_{AXES[ax]}"] = (cbs(p[k]), spec.max_sensitivity, "1",
+                                                   spec.max_sensitivity)
             cons[f"displacement_{AXES[ax]}"] = (amp["y_rel"][ax], spec.catcher_clearance, "m",
                                                 spec.catcher_clearance)
     for name, (expr, lim, unit, scale) in cons.items():
@@ -413,13 +463,16 @@ def select_gains(spec, rotor, *, smoothing: float = 2.0, max_iter: int = 200) ->
         ok, val, stats = False, opti.debug.value, opti.stats()
     status = str(stats.get("return_status", "unknown"))
     values = {name: float(val(expr)) for name, (expr, *_r) in cons.items()}
+    viol = []
+    for name, (expr, lim, unit, scale) in cons.items():
+        excess = values[name] - lim
+        if excess > 1e-6 * abs(scale):
+            viol.append(Violation(name, excess, unit, f"value {values[name]:.4g} {unit}, "
+                                                    f"limit {lim:.4g} {unit}"))
+    if not ok and not viol and status == "Maximum_Iterations_Exceeded":
+        ok = True  # a feasible last iterate: usable (it is certified and verified downstream)
+        status = "feasible_at_max_iter"
     if not ok:
-        viol = []
-        for name, (expr, lim, unit, scale) in cons.items():
-            excess = values[name] - lim
-            if excess > 1e-6 * abs(scale):
-                viol.append(Violation(name, excess, unit, f"value {values[name]:.4g} {unit}, "
-                                                        f"limit {lim:.4g} {unit}"))
         gvals = {k: np.asarray(val(p[k])).ravel() * np.array(ref[k]) for k in parts}
         if not viol:
             viol.append(Violation("ipopt", 0.0, "", f"IPOPT {status} without a measured "
@@ -433,6 +486,15 @@ def select_gains(spec, rotor, *, smoothing: float = 2.0, max_iter: int = 200) ->
         v = values[name]
         table[name] = {"value": v, "limit": lim, "unit": unit,
                        "binding": bool(abs(v - lim) <= 1e-3 * abs(scale))}
+    for k in parts:  # the search box: gains within [ref / range, ref * range]
+        ratio = np.asarray(val(p[k])).ravel()
+        for i, nm in enumerate(("gp", "gd")):
+            hi = ratio[i] > 1.0
+            table[f"gain_range_{k}_{nm}"] = {
+                "value": float(ratio[i]), "limit": spec.gain_range if hi else
+                1.0 / spec.gain_range, "unit": "1", "sense": "<=" if hi else ">=",
+                "binding": bool(abs(ratio[i] - (spec.gain_range if hi else
+                                                1.0 / spec.gain_range)) <= 1e-4 * ratio[i])}
     return GainDesign(radial_gp=float(g["radial"][0]), radial_gd=float(g["radial"][1]),
                       axial_gp=float(g["axial"][0]), axial_gd=float(g["axial"][1]),
                       objective=spec.objective, objective_value=float(val(obj)), status=status,

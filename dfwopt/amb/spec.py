@@ -93,6 +93,8 @@ class AMBSpec:
     objective: Literal["max_stiffness", "min_displacement"] = opt(
         "max_stiffness", doc="NLP objective")
     decay_rate: float = q("1/s", 20.0, doc="closed-loop decay rate alpha: Re(s) <= -alpha")
+    max_sensitivity: float | None = q("1", 4.0, doc="ISO 14839-3 sensitivity peak limit "
+                                            "(3: zone A, 4: zone B); none = no limit")
     robust_gain_factor: float = q("1", 2.0, ge=1.0,
                                   doc="radial gains times this must still be stable")
     gain_range: float = q("1", 4.0, gt=1.0,
