@@ -290,3 +290,79 @@ def test_verification_names_the_failing_metric_point_and_scenario():
     assert f120 == {"startup"}
     ok = verify_candidates(BHA0, PDC, [UNIVERSAL], ops[2:], VibrationThresholds())[0]
     assert ok.passed and ok.reason == "passed"
+
+
+# ---------------------------------------------------------------- figures
+def test_time_history_figure_is_written(tmp_path):
+    from dfwopt.drillstring.figures import plot_time_histories
+    r = simulate(BHA0, PDC, rpm(80, 80), formation_stiffness=[120e6] * 2,
+                 ppmd=[None, UNIVERSAL], t_end=3.0, record_dt=5e-3)
+    out = plot_time_histories(r, labels=["bare", "PPMD"], path=tmp_path / "h.png")
+    assert out.stat().st_size > 10_000
+    with pytest.raises(ValueError, match="channels"):
+        plot_time_histories(r, channels=["nope"], path=tmp_path / "x.png")
+
+
+# ---------------------------------------------------------------- full-grid validations
+@pytest.mark.parametrize("k_c", [80e6, 120e6, 160e6])
+def test_onset_and_limit_cycle_frequency_for_each_formation(k_c):
+    lin = linear_onset_rpm(k_c)
+    w = onset_speed(BHA0, PDC, k_c, rpm_to_rad_s(0.75 * lin), rpm_to_rad_s(1.25 * lin),
+                    tol_rad_s=0.02)
+    assert rad_s_to_rpm(w) == pytest.approx(lin, rel=0.10)
+    r = simulate(BHA0, PDC, [0.97 * w], formation_stiffness=[k_c], perturbation_m_per_s=5e-4,
+                 t_end=30.0)
+    assert dominant_frequency(r.t, r.axial_velocity[0], 10.0) == pytest.approx(
+        math.pi / PDC.delay(w), rel=0.15)
+
+
+def test_table_6_1_full_grid_pattern():
+    """Table 6.1 over 60-140 rpm: large (> 40 mm/s) at 60-80 rpm, quiet (< 1 mm/s) at 140 rpm
+    for 80 and 120 MN/m, from both starts; for 160 MN/m (linear onset 145 rpm) the simulator
+    still bounces at 140 rpm where the table prints 0.1 mm/s."""
+    speeds = np.arange(60, 141, 10.0)
+    for init in ("steady", "startup"):
+        kk, ss = np.meshgrid([80e6, 120e6, 160e6], speeds, indexing="ij")
+        r = simulate(BHA0, PDC, rpm_to_rad_s(ss.ravel()), formation_stiffness=kk.ravel(),
+                     initial=init, perturbation_m_per_s=2e-3, record=False)
+        a = r.metrics.axial_velocity_amplitude_mm_per_s.reshape(kk.shape)
+        assert np.all(a[:, :3] > 40.0)
+        assert np.all(a[:2, -1] < 1.0)
+        assert a[2, -1] > 10.0
+
+
+@pytest.mark.slow
+def test_ppmd_vs_shock_absorber_study_writes_the_table(tmp_path):
+    import csv
+
+    from dfwopt.studies import load, run_study
+    summary = run_study(load("ppmd_vs_shock_absorber"), tmp_path, quick=True)
+    rows = list(csv.DictReader(open(tmp_path / "table.csv")))
+    assert list(rows[0]) == ["formation_stiffness_n_per_m", "speed_rpm", "amplitude_mm_per_s",
+                             "reduction_shock_absorber_pct", "reduction_ppmd_pct",
+                             "reduction_both_pct"]
+    assert len(rows) == 27
+    assert {float(r["formation_stiffness_n_per_m"]) for r in rows} == {80e6, 120e6, 160e6}
+    # the universal PPMD reduces the low-speed bounce everywhere (seed: 20-34 %)
+    low = [float(r["reduction_ppmd_pct"]) for r in rows if float(r["speed_rpm"]) <= 80]
+    assert min(low) > 10.0
+    assert (tmp_path / "report.md").exists() and (tmp_path / "amplitudes.png").exists()
+    assert len(summary["absorber_frequency_hz"]) == 3
+
+
+def test_recorded_accelerations_are_the_derivatives_of_the_velocities():
+    lat = Lateral(eccentricity=1e-3, clearance=1.0, wob_inclination=0.0)
+    r = simulate(BHA0, PDC, rpm(70), formation_stiffness=[120e6], lateral=lat, t_end=4.0,
+                 dt=1e-3)
+    t = r.t
+    for acc, vel in ((r.bha_acceleration, r.axial_velocity), (r.angular_acceleration,
+                                                              r.bit_speed)):
+        num = np.gradient(vel[0], t)
+        mid = slice(100, -100)
+        err = np.abs(num[mid] - acc[0][mid])
+        # equal except within a step of the bounce/stick switches (force jumps)
+        assert np.median(err) < 1e-3 * np.abs(acc[0][mid]).max()
+    y = r.lateral_y[0]
+    ay = np.gradient(np.gradient(y, t), t)
+    assert np.allclose(ay[200:-200], r.lateral_acceleration_y[0][200:-200],
+                       atol=2e-3 * np.abs(r.lateral_acceleration_y[0]).max())

@@ -54,7 +54,8 @@ from numba import njit
 (S_X, S_V, S_PHI, S_W, S_XF, S_VF, S_PHIF, S_WF, S_XA, S_VA, S_Y, S_VY, S_Z, S_VZ, NS0) = range(15)
 
 # --- recorded channels (rec[p, c, k]) ------------------------------------------------------
-(R_X, R_V, R_PHI, R_W, R_D, R_WOB, R_TOB, R_ACC, R_XB, R_Y, R_Z, NREC0) = range(12)
+(R_X, R_V, R_PHI, R_W, R_D, R_WOB, R_TOB, R_ACC, R_XB, R_Y, R_Z, R_AY, R_AZ, R_WDOT,
+ NREC0) = range(15)
 # proof-mass relative displacements follow at NREC0 + j
 
 # --- metric accumulators (acc[p, i]) -------------------------------------------------------
@@ -89,26 +90,27 @@ def _delayed_position(target, j, k_new, L, dt, Hx, Hv, Hp, Hw):
 
     ``j`` is the absolute sample index to start from, ``k_new`` the newest stored sample.
     Returns (x_delayed, dx/dt there, dphi/dt there, j_found, status)."""
+    mask = L - 1  # L is a power of two
     oldest = k_new - L + 1
     if oldest < 0:
         oldest = 0
     if j < oldest:
         j = oldest
     # walk back if the target lies before j (RK stages may sit slightly behind the pointer)
-    while j > oldest and Hp[j % L] > target:
+    while j > oldest and Hp[j & mask] > target:
         j -= 1
-    if Hp[j % L] > target:
-        return Hx[j % L], 0.0, 0.0, j, STATUS_HISTORY
-    while j + 1 <= k_new and Hp[(j + 1) % L] <= target:
+    if Hp[j & mask] > target:
+        return Hx[j & mask], 0.0, 0.0, j, STATUS_HISTORY
+    while j + 1 <= k_new and Hp[(j + 1) & mask] <= target:
         j += 1
     if j == k_new:
-        return Hx[j % L], 0.0, 0.0, j, STATUS_FAST
-    i0 = j % L
-    i1 = (j + 1) % L
+        return Hx[j & mask], 0.0, 0.0, j, STATUS_FAST
+    i0 = j & mask
+    i1 = (j + 1) & mask
     p0, p1 = Hp[i0], Hp[i1]
     w0, w1 = Hw[i0], Hw[i1]
     s = (target - p0) / (p1 - p0)
-    for _ in range(2):  # Newton on the Hermite cubic of phi
+    for _ in range(1):  # Newton on the Hermite cubic of phi (linear start: one suffices)
         f = _hermite(p0, w0, p1, w1, dt, s) - target
         fp = _hermite_d(p0, w0, p1, w1, dt, s)
         if fp > 0.0:
@@ -286,7 +288,8 @@ def simulate_batch(par, state0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax
 
     hist0 : (P, 4) the history before t = 0, linear in time: surface level (bit position)
     x_b(s) = hist0[0] + hist0[1] s and bit angle phi(s) = hist0[2] + hist0[3] s for s < 0;
-    ``L`` is the ring length in samples (the longest delay it can serve is about (L - 2) dt).
+    ``L`` is the ring length in samples, a power of two (the longest delay it can serve is
+    about (L - 2) dt).
     Returns (rec[P, C, n_rec], acc[P, NACC], status[P], final_state[P, NS]).
     """
     P, NS = state0.shape
@@ -310,7 +313,7 @@ def simulate_batch(par, state0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax
         pr = par[p]
         pmm, pmk, pmc = pm_m[p], pm_k[p], pm_c[p]
         qA, qB, qC, qD, qf = aA[p], aB[p], aC[p], aD[p], fmax[p]
-        # ring of step-end samples; absolute sample a lives at a % L. The prefilled
+        # ring of samples; absolute sample a lives at a % L (L a power of two). The prefilled
         # history is samples 0..L-1 in time order, sample L-1 being the initial state.
         for i in range(L - 1):
             tau = (i - (L - 1)) * dt
@@ -362,10 +365,10 @@ def simulate_batch(par, state0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax
                     break
                 # ---- store the sample at t: bit angle, speed and the surface it leaves -----------
                 k_new += 1
-                ir_h = k_new % L
+                ir_h = k_new & (L - 1)
                 Hx[ir_h] = out[9]
                 if math.isnan(out[10]):
-                    Hv[ir_h] = (out[9] - Hx[(k_new - 1) % L]) / dt
+                    Hv[ir_h] = (out[9] - Hx[(k_new - 1) & (L - 1)]) / dt
                 else:
                     Hv[ir_h] = out[10]
                 Hp[ir_h] = s[S_PHI]
@@ -413,6 +416,9 @@ def simulate_batch(par, state0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax
                     rec[p, R_XB, ir] = s[S_XA] if has_a else s[S_X]
                     rec[p, R_Y, ir] = s[S_Y]
                     rec[p, R_Z, ir] = s[S_Z]
+                    rec[p, R_AY, ir] = kk[0, S_VY]
+                    rec[p, R_AZ, ir] = kk[0, S_VZ]
+                    rec[p, R_WDOT, ir] = kk[0, S_W]
                     for q in range(M):
                         rec[p, NREC0 + q, ir] = s[NS0 + 2 * q] - s[S_X]
                     ir += 1

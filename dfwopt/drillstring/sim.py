@@ -107,7 +107,13 @@ class ProofMasses:
 class SimResult:
     """Histories and metrics of a batch of P runs. Histories are (P, T) arrays sampled at
     ``t`` (T,); after a run diverged its histories hold NaN. Units SI: m, m/s, rad, rad/s,
-    N, N m, m/s^2."""
+    N, N m, m/s^2, rad/s^2.
+
+    ``bha_acceleration`` (axial), ``lateral_acceleration_y/z`` and ``angular_acceleration`` of
+    the collar are the base excitation for equipment mounted in it (the AMB stage); sample
+    them finely with ``record_dt``. ``depth_of_cut`` is d (PDC) or the penetration below the
+    surface x_b - s (roller cone); ``proof_mass_displacement`` is (P, M, T), x_pm - x.
+    """
 
     t: np.ndarray
     axial_position: np.ndarray
@@ -121,6 +127,9 @@ class SimResult:
     bit_position: np.ndarray
     lateral_y: np.ndarray
     lateral_z: np.ndarray
+    lateral_acceleration_y: np.ndarray
+    lateral_acceleration_z: np.ndarray
+    angular_acceleration: np.ndarray
     proof_mass_displacement: np.ndarray | None
     diverged: np.ndarray
     status: np.ndarray
@@ -143,9 +152,10 @@ def steady_state(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s: float,
     """Steady drilling state at top-drive speed ``speed_rad_s`` [rad/s].
 
     PDC: WOB = W_0 gives the depth of cut per revolution ``d = (W_0 - a l sigma)/(a zeta eps)``
-    (3.13-3.17) and the ROP ``d w_d / (2 pi)``. Roller cone: ROP from (3.27), static
-    penetration W_0/k_c. Returns a dict with ``depth_of_cut_m``, ``rop_m_per_s``, ``wob_n``,
-    ``tob_n_m`` and ``drive_lag_rad`` (the drill-pipe wind-up K_T^-1 (C_T w_d + TOB)).
+    (3.13-3.17) and the ROP ``d w_d / (2 pi)``. Roller cone: ROP from (3.27), d from (3.26)
+    and the static penetration W_0/k_c (``static_penetration_m``). Returns a dict with
+    ``depth_of_cut_m``, ``rop_m_per_s``, ``wob_n``, ``tob_n_m`` and ``drive_lag_rad`` (the
+    drill-pipe wind-up K_T^-1 (C_T w_d + TOB)).
     """
     w = float(speed_rad_s)
     if isinstance(bit, PDCBit):
@@ -165,10 +175,12 @@ def steady_state(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s: float,
         kc = bit.formation_stiffness if formation_stiffness is None else formation_stiffness
         tob = bha.static_load * (_mu(w, bit.friction_coefficient, False) +
                                  math.sqrt(d / bit.radius)) * bit.radius
-        d = bha.static_load / kc  # static penetration reported as the depth
     lag = (bha.torsional_damping * w + tob) / bha.torsional_stiffness
-    return {"depth_of_cut_m": d, "rop_m_per_s": rop, "wob_n": bha.static_load, "tob_n_m": tob,
-            "drive_lag_rad": lag}
+    out = {"depth_of_cut_m": d, "rop_m_per_s": rop, "wob_n": bha.static_load, "tob_n_m": tob,
+           "drive_lag_rad": lag}
+    if not isinstance(bit, PDCBit):
+        out["static_penetration_m"] = bha.static_load / kc
+    return out
 
 
 def _mu(w, mu0, coulomb):
@@ -415,7 +427,7 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
     k_window = max(0, n_steps - int(round(win / dt)))
     rec_every = 1 if record_dt is None else max(1, int(round(record_dt / dt)))
     n_rec = n_steps // rec_every + 1 if record else 0
-    L = int(math.ceil(max_delay_s / dt)) + 2
+    L = 1 << int(math.ceil(math.log2(math.ceil(max_delay_s / dt) + 2)))  # ring, power of 2
     rec, acc, status, _ = K.simulate_batch(par, x0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD,
                                            fmax, float(dt), n_steps, k_window, rec_every,
                                            max(n_rec, 1), bool(record), stuck0)
@@ -424,16 +436,20 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
     t = np.arange(n_rec) * dt * rec_every
     if not record:
         empty = np.zeros((P, 0))
-        hist = {c: empty for c in ("x", "v", "phi", "w", "d", "wob", "tob", "acc", "xb", "y", "z")}
+        hist = {c: empty for c in ("x", "v", "phi", "w", "d", "wob", "tob", "acc", "xb", "y", "z",
+                                   "ay", "az", "wdot")}
         pmd = None
     else:
-        names = ("x", "v", "phi", "w", "d", "wob", "tob", "acc", "xb", "y", "z")
+        names = ("x", "v", "phi", "w", "d", "wob", "tob", "acc", "xb", "y", "z", "ay", "az",
+                 "wdot")
         hist = {nm: rec[:, i, :] for i, nm in enumerate(names)}
         pmd = rec[:, K.NREC0:K.NREC0 + M, :] if M else None
     return SimResult(t=t, axial_position=hist["x"], axial_velocity=hist["v"],
                      bit_angle=hist["phi"], bit_speed=hist["w"], depth_of_cut=hist["d"],
                      wob=hist["wob"], tob=hist["tob"], bha_acceleration=hist["acc"],
                      bit_position=hist["xb"], lateral_y=hist["y"], lateral_z=hist["z"],
+                     lateral_acceleration_y=hist["ay"], lateral_acceleration_z=hist["az"],
+                     angular_acceleration=hist["wdot"],
                      proof_mass_displacement=pmd, diverged=diverged, status=status,
                      metrics=metrics, dt=float(dt), speed_rad_s=w_d,
                      formation_stiffness_n_per_m=kc, initial=tuple(inits))
