@@ -287,6 +287,19 @@ def test_unstable_gains_touch_down_in_time_domain():
     assert run.peak_relative_displacement_m.max() >= 3.5e-3
 
 
+def test_bha_motion_from_drillstring_histories():
+    from types import SimpleNamespace
+    t = np.linspace(0.0, 1.0, 101)
+    res = SimpleNamespace(t=t, axial_position=np.stack([5.0 + 0.01 * t, t]),
+                          lateral_y=np.stack([np.sin(t), t]), lateral_z=None,
+                          bha_acceleration=np.zeros((2, t.size)))
+    mo = BHAMotion.from_drillstring(res, run=0)
+    assert mo.axial[0] == 0.0 and mo.axial[-1] == pytest.approx(0.01)
+    assert np.allclose(mo.lateral_b[:, 0], np.sin(t)) and not mo.lateral_a[:, 1].any()
+    assert mo.window(0.2, 0.5).t[0] == pytest.approx(0.2)
+    assert np.allclose(mo.stator([0.5])[0], [np.sin(0.5), 0, np.sin(0.5), 0, 0.005])
+
+
 def test_bha_motion_validates_its_arrays():
     t = np.linspace(0, 1, 5)
     with pytest.raises(ValueError, match="lateral_a"):

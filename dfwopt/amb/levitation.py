@@ -67,6 +67,46 @@ class BHAMotion:
             object.__setattr__(self, name, v)
         object.__setattr__(self, "t", t)
 
+    @classmethod
+    def from_drillstring(cls, result, run: int = 0) -> "BHAMotion":
+        """The collar motion of run ``run`` of a drillstring simulation
+        (:class:`dfwopt.drillstring.sim.SimResult`: ``t``, ``axial_position`` (P, T),
+        ``lateral_y``/``lateral_z`` (P, T) or absent, ``bha_acceleration``).
+
+        The lumped collar is rigid, so both bearings see its lateral motion; the axial
+        displacement is taken relative to its first sample (only changes matter).
+        """
+        t = np.asarray(result.t, dtype=float)
+        x = np.asarray(result.axial_position, dtype=float)
+        x = x[run] if x.ndim == 2 else x
+        if not np.all(np.isfinite(x)):
+            raise ValueError(f"drillstring run {run} diverged: its axial history is not finite")
+
+        def lat(name):
+            v = getattr(result, name, None)
+            if v is None:
+                return np.zeros_like(t)
+            v = np.asarray(v, dtype=float)
+            v = v[run] if v.ndim == 2 else v
+            return np.where(np.isfinite(v), v, 0.0) if v.shape == t.shape else np.zeros_like(t)
+
+        lateral = np.stack([lat("lateral_y"), lat("lateral_z")], axis=1)
+        acc = getattr(result, "bha_acceleration", None)
+        if acc is not None:
+            acc = np.asarray(acc, dtype=float)
+            acc = acc[run] if acc.ndim == 2 else acc
+        return cls(t=t, axial=x - x[0], lateral_a=lateral, lateral_b=lateral.copy(),
+                   axial_acceleration=acc)
+
+    def window(self, start: float, stop: float) -> "BHAMotion":
+        """The part of the motion between ``start`` and ``stop`` [s] (e.g. past a start-up)."""
+        k = (self.t >= start) & (self.t <= stop)
+        if k.sum() < 2:
+            raise ValueError(f"window [{start}, {stop}] s holds fewer than 2 samples")
+        acc = None if self.axial_acceleration is None else np.asarray(self.axial_acceleration)[k]
+        return BHAMotion(t=self.t[k], axial=self.axial[k], lateral_a=self.lateral_a[k],
+                         lateral_b=self.lateral_b[k], axial_acceleration=acc)
+
     def stator(self, t) -> np.ndarray:
         """Stator displacement at the 5 axes ``[xA, yA, xB, yB, z]`` at times ``t``,
         shape ``(len(t), 5)`` (linear interpolation)."""

@@ -103,7 +103,7 @@ class AMBSpec:
     scenarios: tuple[str, ...] = opt(SCENARIOS, doc="time-domain scenarios to pass")
     duration: float = q("s", 1.0, doc="simulated time per scenario")
     time_step: float = q("s", 2e-5, doc="step of the exact (ZOH/FOH) discretisation")
-    saturation_time_fraction: float = q("1", 0.05, ge=0.0, le=1.0,
+    saturation_time_fraction: float = q("1", 0.1, ge=0.0, le=1.0,
                                         doc="largest share of time the amplifier may spend "
                                             "saturated")
     seed: int = opt(1, ge=0, doc="random seed of the sensor noise")

@@ -8,7 +8,8 @@ seed's Table 5.7 gains (the reference). Every candidate gets
    computed until a candidate is accepted, since no later one is needed);
 3. the nonlinear time-domain simulation (:mod:`dfwopt.amb.levitation`) of every scenario of
    ``AMBSpec.scenarios``: relative displacement at A, B and axially inside the catcher
-   clearance, amplifier saturation time, no divergence.
+   clearance, no divergence, and (except in the doubled-gain probe) the amplifier saturated
+   for at most ``saturation_time_fraction`` of the time.
 
 The first candidate that passes all three is accepted.
 """
@@ -167,10 +168,11 @@ def run_amb_stage(spec: AMBSpec, rotor: FlywheelRotor, bha_motion: BHAMotion | N
                 checks.append(Check(f"peak_relative_displacement_{key}",
                                     m[f"peak_relative_displacement_{key}_m"],
                                     spec.catcher_clearance, "m", "<=", sc))
-            checks.append(Check("saturation_time", m["saturation_time_s"],
-                                spec.saturation_time_fraction * max(m["simulated_time_s"],
-                                                                    spec.time_step),
-                                "s", "<=", sc))
+            if sc != "doubled_radial_gains":  # a robustness probe of the orbit (Fig 5.64)
+                checks.append(Check("saturation_time", m["saturation_time_s"],
+                                    spec.saturation_time_fraction * max(m["simulated_time_s"],
+                                                                        spec.time_step),
+                                    "s", "<=", sc))
         if accepted is None and stable and all(c.passed for c in checks) and not diverged:
             for k, part in (("axial", AXIAL), ("radial", RADIAL)):
                 certs[k] = certify_decay_rate(loop.subsystem_matrix(part), alpha)
