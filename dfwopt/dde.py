@@ -76,7 +76,7 @@ import numpy as np
 
 __all__ = ["ConvergenceWarning", "Roots", "BatchInfo", "Crossings", "StabilityGrid", "cheb",
            "generator_matrix", "characteristic_matrix", "eigenvalues", "spectral_abscissa",
-           "spectral_abscissa_batch", "delay_crossings", "stability_grid"]
+           "spectral_abscissa_batch", "delay_crossings", "stability_grid", "refine_roots"]
 
 _N_STEP = 8
 _NEWTON_MAXITER = 30
@@ -604,6 +604,33 @@ def eigenvalues(A0, A1, tau, N: int | None = None, n_rigid: int = 0, *,
         return Roots(values=lam, residuals=res, N=N, converged=ok, n_change=change,
                      newton_converged=conv, n_rigid=n_rigid)
     return lam
+
+
+def refine_roots(lam0, A0, A1, tau, n_rigid: int = 0, *, rigid_modes=None) -> Roots:
+    """Newton-refine starting points ``lam0`` onto roots of ``det M(lambda) = 0``.
+
+    For systems whose discretisation is ill-conditioned (a stiff ``A0``: e.g. a magnetic
+    bearing loop with poles at 1e4 rad/s next to drillstring modes at 1e2 rad/s, where the
+    Chebyshev degree needed to resolve every root grows with ``|lambda| tau``), take starting
+    points from a reduced model and refine them on the full characteristic matrix with the
+    same bordered Newton as :func:`eigenvalues`. Returns a :class:`Roots` (``N`` = 0); roots
+    that did not converge keep their starting value and are flagged.
+    """
+    A0, A1, tau = _system(A0, A1, tau)
+    m = A0.shape[0]
+    n_rigid = _n_rigid(n_rigid, m)
+    lam0 = np.atleast_1d(np.asarray(lam0, complex))
+    if lam0.ndim != 1 or lam0.size == 0 or not np.all(np.isfinite(lam0)):
+        raise ValueError("lam0: expected a non-empty 1-D array of finite starting points")
+    a0, a1, t = A0[None], A1[None], tau[None]
+    R = _rigid_basis(a0, a1, n_rigid, rigid_modes)
+    q = len(lam0)
+    lam, res, conv, _ = _newton(lam0, np.repeat(a0, q, 0), np.repeat(a1, q, 0),
+                                np.repeat(t, q, 0), np.repeat(R, q, 0))
+    lam = np.where(conv, lam, lam0)
+    order = _sort_roots(lam)
+    return Roots(values=lam[order], residuals=res[order], N=0, converged=bool(conv.all()),
+                 n_change=math.nan, newton_converged=conv[order], n_rigid=n_rigid)
 
 
 def spectral_abscissa(A0, A1, tau, n_rigid: int = 0, *, rigid_modes=None, N: int | None = None

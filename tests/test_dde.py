@@ -286,3 +286,15 @@ def test_chart_no_ppmd_boundary_is_the_closed_form():
     assert np.array_equal(ch.stable[0], expected)
     # the PPMD lowers the onset speed everywhere on this range
     assert np.all(ch.onset_speed_rpm[1] < ch.onset_speed_rpm[0])
+
+
+def test_refine_roots_recovers_roots_from_perturbed_starts():
+    import numpy as np
+    from dfwopt import dde
+    A0 = np.array([[0.0, 1.0], [-4.0, -0.5]])
+    A1 = np.array([[0.0, 0.0], [1.5, 0.0]])
+    exact = dde.eigenvalues(A0, A1, 0.7, n_roots=3)
+    r = dde.refine_roots(exact * (1 + 0.01) + 0.02j, A0, A1, 0.7)
+    assert r.newton_converged.all()
+    assert np.allclose(np.sort_complex(r.values), np.sort_complex(exact), atol=1e-10)
+    assert r.residuals.max() < 1e-12
