@@ -52,9 +52,9 @@ def main(argv=None):
         print(json.dumps({"wall_s": _python_loop(a.python_runs, a.t_end)}))
         return
     _batch(2, 0.1)  # compile (or load the numba cache) outside the timing
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = _batch(a.runs, a.t_end)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     rate = a.runs * a.t_end / wall
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")
     out = subprocess.run([sys.executable, __file__, "--_python-child", "--runs", "0",
@@ -64,7 +64,8 @@ def main(argv=None):
     py_rate = a.python_runs * a.t_end / py_wall
     load = os.getloadavg()[0]
     print(f"batch: {a.runs} runs x {a.t_end:g} s (dt {res.dt * 1e3:g} ms) in {wall:.2f} s "
-          f"-> {rate:,.0f} simulated s per wall s ({int(res.diverged.sum())} diverged)")
+          f"-> {rate:,.0f} simulated s per wall s ({int(res.diverged.sum())} diverged; "
+          f"CPU time {cpu:.2f} s -> {a.runs * a.t_end / cpu:,.0f} simulated s per CPU s)")
     print(f"plain Python per-step loop: {a.python_runs} runs x {a.t_end:g} s in {py_wall:.1f} s "
           f"-> {py_rate:,.1f} simulated s per wall s")
     print(f"ratio batch / Python loop: {rate / py_rate:,.0f}   (1-min load average {load:.2f}, "

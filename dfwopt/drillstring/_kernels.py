@@ -67,7 +67,7 @@ STATUS_OK, STATUS_BLOWUP, STATUS_HISTORY, STATUS_FAST = 0, 1, 2, 3
 V_LIMIT = 50.0  # m/s: an axial velocity beyond this is a blow-up
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _hermite(y0, d0, y1, d1, h, s):
     """Cubic Hermite value at fraction s in [0, 1] of an interval of length h."""
     s2 = s * s
@@ -76,7 +76,7 @@ def _hermite(y0, d0, y1, d1, h, s):
             + (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * h * d1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _hermite_d(y0, d0, y1, d1, h, s):
     """d/ds of :func:`_hermite`."""
     s2 = s * s
@@ -84,7 +84,7 @@ def _hermite_d(y0, d0, y1, d1, h, s):
             + (-6 * s2 + 6 * s) * y1 + (3 * s2 - 2 * s) * h * d1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _delayed_position(target, j, k_new, L, dt, Hx, Hv, Hp, Hw):
     """Bit position at the latest stored time where phi = target.
 
@@ -124,7 +124,7 @@ def _delayed_position(target, j, k_new, L, dt, Hx, Hv, Hp, Hw):
             _hermite_d(p0, w0, p1, w1, dt, s) / dt, j, STATUS_OK)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _friction(w, mu0, coulomb):
     """Friction coefficient: Stribeck (3.19) or Coulomb mu0 sgn(w)."""
     if coulomb:
@@ -133,10 +133,17 @@ def _friction(w, mu0, coulomb):
         if w < 0.0:
             return -mu0
         return 0.0
-    return mu0 * (math.tanh(w) + 2.0 * w / (1.0 + w * w) + 0.01 * w)
+    if w > 19.1:  # tanh(w) rounds to 1 in double precision
+        th = 1.0
+    elif w < -19.1:
+        th = -1.0
+    else:  # tanh via expm1: exact to rounding and about twice as fast as libm's tanh
+        e = math.expm1(2.0 * w)
+        th = e / (e + 2.0)
+    return mu0 * (th + 2.0 * w / (1.0 + w * w) + 0.01 * w)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _drive_angle(t, wd, ramp, th0):
     """Top-drive angle: constant speed w_d (3.2), optionally ramped from rest over ``ramp``."""
     if ramp > 0.0:
@@ -146,7 +153,7 @@ def _drive_angle(t, wd, ramp, th0):
     return th0 + wd * t
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _rhs(t, s, ds, pr, stuck, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax, na,
          j0, k_new, L, dt, Hx, Hv, Hp, Hw, out):
     """Derivative of one run's state. ``out`` receives [WOB, TOB, d, on_bottom, drive_torque,
@@ -281,7 +288,7 @@ def _rhs(t, s, ds, pr, stuck, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax, na,
     out[8] = status
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def simulate_batch(par, state0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax, dt,
                    n_steps, k_window, rec_every, n_rec, record, stuck0):
     """Integrate P runs of ``n_steps`` fixed steps.
