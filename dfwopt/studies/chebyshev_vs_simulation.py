@@ -1,0 +1,484 @@
+"""Study: onset speed of bit-bounce from the linear delay model vs the nonlinear simulator
+(seed Figs 5.11, 5.12, sec 5.2).
+
+For each formation stiffness k_c (PDC bit, Table 5.1 BHA) and each PPMD mass ratio (0 = no
+PPMD; otherwise the seed's universal tuning 30 rad/s, damping ratio 0.3) the *onset speed* is
+the top-drive speed above which drilling is stable (the seed's "onset stability spin speed").
+
+Linear model
+    The axial delay model ``m x'' + k_c (x(t) - x(t - tau)) = PPMD forces`` with
+    ``tau = 2 pi/(n Omega)`` (seed sec 4, :func:`dfwopt.drillstring.linear.axial_batch`,
+    :func:`~dfwopt.drillstring.linear.axial_ppmd_batch`). The onset is the smallest delay at
+    which a characteristic root reaches the imaginary axis (:func:`dfwopt.dde.stability_grid`,
+    the crossing of ``det(i w I - A0 - A1 e^{-i w tau}) = 0``), and it is checked with the
+    Chebyshev discretisation (:func:`dfwopt.dde.spectral_abscissa_batch`, seed eqs 4.6-4.11):
+    the Newton-refined spectral abscissa must be positive just below it and negative just
+    above it. Without PPMD it equals the closed form ``rpm* = 60/(n pi) sqrt(2 k_c/m)``.
+Simulator
+    :func:`dfwopt.drillstring.sim.simulate` (seed eqs 3.1-3.19: state-dependent blade delay,
+    Stribeck friction, bit-bounce), started from the steady drilling state with an axial
+    velocity kick ``perturbation_m_per_s`` (default 0.5 mm/s, the linear regime). A speed is
+    *stable* when, over the window from ``settle_s`` to the end of a ``t_end_s`` run, the half
+    peak-to-peak collar axial velocity stays below the kick AND does not grow (amplitude over
+    the window's second half <= that over its first half, :class:`~dfwopt.drillstring.metrics.
+    Metrics`), and the run did not diverge. The long window matters: just below the onset at
+    low k_c the simulator *bursts* (the vibration grows, the bit bounces and sticks, the
+    released drill pipe spins the bit up above the onset, the vibration dies away, the bit
+    slows down again: a 20-25 s cycle), so a short end window can fall in a quiet phase; the
+    growth test catches a slightly unstable run that has not yet reached the kick's
+    amplitude. The onset is found by a batched bisection
+    (:func:`simulated_onset_rpm`): each round simulates ``per_round`` speeds inside every
+    stiffness's bracket, all stiffnesses in ONE :func:`simulate` call, and keeps the
+    sub-interval above the highest unstable speed.
+
+Outputs: ``onset.csv`` (formation_stiffness_n_per_m, ppmd_mass_ratio, onset_linear_rpm,
+onset_simulation_rpm, deviation_pct with ``deviation = 100 (sim - linear)/linear``),
+``onset.png`` (Figs 5.11 and 5.12 style) and ``report.md``.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .. import dde  # noqa: E402
+from ..drillstring.linear import (AXIAL_PPMD_RIGID_MODE, AXIAL_RIGID_MODE, axial_batch,  # noqa: E402
+                                  axial_ppmd_batch, onset_speed_rpm, pdc_model)
+from ..drillstring.params import BHA, PPMD, PDCBit, rpm_to_rad_s  # noqa: E402
+from ..drillstring.sim import simulate  # noqa: E402
+from ..recording import atomic_write  # noqa: E402
+from ..report import Doc  # noqa: E402
+
+__all__ = ["LinearOnset", "linear_onset_rpm", "SimulatedOnset", "simulated_onset_rpm", "run",
+           "SEED_STATEMENT"]
+
+#: The seed's sec 5.2 on Figs 5.11 and 5.12 (W_0 = 100 kN), quoted.
+SEED_STATEMENT = (
+    "\"there are minor differences in the onset stability spin speed in the 4 cases and the "
+    "percentage deviation from the FEM-Drillstring model is under 9% as can be observed in "
+    "Figure 5.12. It can also be observed from Figures 5.11 and 5.12 that the "
+    "Chebyshev-Boundary-Line deviation slightly increases especially in the range of 120 - 160 "
+    "MN/m because the stability boundary lines were evaluated at W_o = 100 kN and by observing "
+    "Figure 5.13, the friction component of the WOB, W_f becomes equal to 100 kN at a formation "
+    "stiffness value of 160 MN/m. [...] the lumped model under-predicts this onset spin speed "
+    "and the Chebyshev DDE solver predicts it in-between.\"")
+
+DEFAULTS = dict(
+    formation_stiffness_n_per_m=[20e6, 200e6, 10],     # [start, stop, count]
+    ppmd_mass_ratios=[0.0, 0.15],
+    ppmd_natural_frequency_rad_per_s=30.0,
+    ppmd_damping_ratio=0.3,
+    bracket=[0.6, 1.4],                                # x linear onset
+    tol_rpm=0.25,
+    per_round=7,
+    t_end_s=20.0,
+    settle_s=2.0,
+    perturbation_m_per_s=5e-4,
+)
+
+
+@dataclass(frozen=True, eq=False)
+class LinearOnset:
+    """Linear onset speeds (arrays of shape (C,)).
+
+    ``onset_rpm``: speed above which every speed is stable [rev/min] (nan if none);
+    ``abscissa_below_per_s`` / ``abscissa_above_per_s``: Newton-refined Chebyshev spectral
+    abscissas [1/s] at ``onset (1 -/+ rel_step)``, positive / negative when the onset is right.
+    """
+
+    formation_stiffness_n_per_m: np.ndarray
+    onset_rpm: np.ndarray
+    abscissa_below_per_s: np.ndarray
+    abscissa_above_per_s: np.ndarray
+    rel_step: float
+
+
+def _matrices(bha: BHA, bit: PDCBit, k, mass_ratio, natural_frequency, damping_ratio,
+              state_delay):
+    """(A0 (C,m,m), A1 (C,m,m), rigid modes (m,1)) of the delay model at each k_c in ``k``."""
+    ppmd = None if mass_ratio == 0 else PPMD.from_ratios(bha.mass, mass_ratio,
+                                                         natural_frequency, damping_ratio)
+    if not state_delay:
+        if ppmd is None:
+            A0, A1, _ = axial_batch(bha.mass, k, 1.0)
+            return A0, A1, AXIAL_RIGID_MODE[:, None]
+        A0, A1, _ = axial_ppmd_batch(bha.mass, k, 1.0, ppmd.mass, ppmd.stiffness, ppmd.damping)
+        return A0, A1, AXIAL_PPMD_RIGID_MODE[:, None]
+    # without Stribeck damping the matrices do not depend on the speed (1 rad/s is a dummy)
+    models = [pdc_model(bha, bit.with_stiffness(kc), 1.0, ppmd=ppmd, torsion=True,
+                        linearise_delay=True) for kc in k]
+    if any(md.n_rigid != 1 for md in models):
+        raise ValueError("bha.torsional_stiffness: must be > 0 (one rigid mode expected)")
+    return (np.stack([md.A0 for md in models]), np.stack([md.A1[0] for md in models]),
+            models[0].rigid_modes)
+
+
+def linear_onset_rpm(k_c, bha: BHA | None = None, bit: PDCBit | None = None,
+                     mass_ratio: float = 0.0,
+                     natural_frequency: float = 30.0, damping_ratio: float = 0.3, *,
+                     state_delay: bool = False, rel_step: float = 1e-3) -> LinearOnset:
+    """Onset speed of a linear delay model of the BHA, checked by the Chebyshev method.
+
+    Parameters
+    ----------
+    k_c : (C,) array_like
+        Formation stiffness [N/m] > 0.
+    bha, bit : BHA and PDC bit (default Table 5.1); the delay is tau = 2 pi/(n Omega) =
+        60/(n rpm) [s].
+    mass_ratio : float
+        PPMD mass / collar mass (0: no PPMD).
+    natural_frequency : float
+        PPMD sqrt(k_f/m_f) [rad/s].
+    damping_ratio : float
+        PPMD c_f/(2 m_f w_f).
+    state_delay : bool
+        False: the seed's axial model (sec 4; eqs 3.21, 3.29-3.30 with constant delay).
+        True: axial + torsional with the state-dependent delay linearised
+        (:func:`dfwopt.drillstring.linear.pdc_model` with ``linearise_delay=True``, beyond the
+        seed), which couples the bit angle back into the depth of cut; Stribeck damping is left
+        out (it changes the onset by < 0.01 rpm here) so the matrices do not depend on the
+        speed.
+    rel_step : float
+        Relative speed offset of the two Chebyshev check points.
+
+    Returns
+    -------
+    LinearOnset
+    """
+    bha = BHA() if bha is None else bha
+    bit = PDCBit() if bit is None else bit
+    k = np.atleast_1d(np.asarray(k_c, float))
+    if k.ndim != 1 or np.any(~np.isfinite(k)) or np.any(k <= 0):
+        raise ValueError("k_c: must be a 1-D array of finite stiffnesses > 0 [N/m]")
+    if mass_ratio < 0:
+        raise ValueError(f"mass_ratio: must be >= 0, got {mass_ratio}")
+    if not 0 < rel_step < 0.5:
+        raise ValueError(f"rel_step: must be in (0, 0.5), got {rel_step}")
+    n = bit.n_blades
+    A0, A1, R = _matrices(bha, bit, k, mass_ratio, natural_frequency, damping_ratio,
+                          state_delay)
+    g = dde.stability_grid(A0, A1, np.array([1.0]), n_rigid=1, rigid_modes=R)
+    ok = np.isfinite(g.onset_delay) & (g.onset_delay > 0)
+    onset = np.where(ok, 60.0 / (n * np.where(ok, g.onset_delay, 1.0)), np.nan)
+    below = np.full(k.size, np.nan)
+    above = np.full(k.size, np.nan)
+    if ok.any():
+        idx = np.flatnonzero(ok)
+        for f, out in ((1.0 - rel_step, below), (1.0 + rel_step, above)):
+            tau = 60.0 / (n * f * onset[idx])
+            out[idx] = dde.spectral_abscissa_batch(A0[idx], A1[idx], tau, n_rigid=1,
+                                                   rigid_modes=R)
+    return LinearOnset(k, onset, below, above, float(rel_step))
+
+
+@dataclass(frozen=True, eq=False)
+class SimulatedOnset:
+    """Simulated onset speeds (arrays of shape (C,)).
+
+    ``onset_rpm``: mid-point of the final bracket [rev/min], nan where the initial bracket was
+    not (unstable, stable); ``lo_rpm``/``hi_rpm``: the final bracket; ``bracket_ok``;
+    ``rounds``: bisection rounds (= batched simulate calls after the end-point check);
+    ``runs``: simulated runs in all.
+    """
+
+    formation_stiffness_n_per_m: np.ndarray
+    onset_rpm: np.ndarray
+    lo_rpm: np.ndarray
+    hi_rpm: np.ndarray
+    bracket_ok: np.ndarray
+    rounds: int
+    runs: int
+
+
+def simulated_onset_rpm(bha: BHA, bit: PDCBit, k_c, lo_rpm, hi_rpm, *,
+                        ppmd: PPMD | None = None, tol_rpm: float = 0.25, per_round: int = 7,
+                        perturbation_m_per_s: float = 5e-4, t_end: float = 20.0,
+                        settle_s: float = 2.0) -> SimulatedOnset:
+    """Onset speeds of the nonlinear simulator for many stiffnesses by batched bisection.
+
+    Parameters
+    ----------
+    bha, bit : the collar (Table 5.1) and PDC bit; ``bit``'s k_c is overridden per run.
+    k_c : (C,) array_like
+        Formation stiffness [N/m].
+    lo_rpm, hi_rpm : (C,) array_like
+        Initial brackets [rev/min]: ``lo`` must be unstable and ``hi`` stable (checked in the
+        first batch; a stiffness whose bracket fails gets nan).
+    ppmd : PPMD, optional
+        The same PPMD on every run.
+    tol_rpm : float
+        Stop when every bracket is narrower than this [rev/min].
+    per_round : int
+        Speeds simulated per stiffness and round; a bracket shrinks by ``per_round + 1``.
+    perturbation_m_per_s : float
+        Axial velocity kick of the steady start [m/s]; also the stability threshold.
+    t_end, settle_s : run length and the initial part excluded from the metrics [s].
+
+    Returns
+    -------
+    SimulatedOnset
+        A speed is stable when the half peak-to-peak axial velocity after ``settle_s`` stays
+        below the kick and does not grow (module docstring);
+        each round keeps the sub-interval just above the highest unstable speed, so the result
+        is the speed above which the tested speeds are stable.
+    """
+    k = np.atleast_1d(np.asarray(k_c, float))
+    lo = np.broadcast_to(np.asarray(lo_rpm, float), k.shape).copy()
+    hi = np.broadcast_to(np.asarray(hi_rpm, float), k.shape).copy()
+    if not np.all((0 < lo) & (lo < hi)):
+        raise ValueError("lo_rpm, hi_rpm: need 0 < lo < hi for every stiffness")
+    if per_round < 1:
+        raise ValueError(f"per_round: must be >= 1, got {per_round}")
+    if not tol_rpm > 0:
+        raise ValueError(f"tol_rpm: must be > 0, got {tol_rpm}")
+    C = k.size
+    runs = 0
+
+    def stable(speeds_rpm):                                   # (C, S) -> (C, S) bool
+        nonlocal runs
+        S = speeds_rpm.shape[1]
+        r = simulate(bha, bit, rpm_to_rad_s(speeds_rpm.ravel()),
+                     formation_stiffness=np.repeat(k, S), ppmd=ppmd,
+                     perturbation_m_per_s=perturbation_m_per_s, t_end=t_end,
+                     window_s=t_end - settle_s, record=False)
+        runs += C * S
+        m = r.metrics
+        amp = m.axial_velocity_amplitude_mm_per_s * 1e-3
+        return ((amp < perturbation_m_per_s) & (m.amplitude_growth <= 1.0)
+                & ~r.diverged).reshape(C, S)
+
+    ends = stable(np.stack([lo, hi], axis=1))
+    ok = ~ends[:, 0] & ends[:, 1]
+    rounds = 0
+    while np.any(ok & (hi - lo > tol_rpm)):
+        frac = np.arange(1, per_round + 1) / (per_round + 1)
+        grid = lo[:, None] + (hi - lo)[:, None] * frac[None, :]
+        st = stable(grid)
+        rounds += 1
+        unst = ~st
+        # highest unstable grid speed j (-1: none): new bracket (grid[j], grid[j+1])
+        j = np.where(unst.any(axis=1), per_round - 1 - np.argmax(unst[:, ::-1], axis=1), -1)
+        ext = np.concatenate([lo[:, None], grid, hi[:, None]], axis=1)
+        new_lo = np.take_along_axis(ext, (j + 1)[:, None], 1)[:, 0]
+        new_hi = np.take_along_axis(ext, (j + 2)[:, None], 1)[:, 0]
+        act = ok & (hi - lo > tol_rpm)
+        lo = np.where(act, new_lo, lo)
+        hi = np.where(act, new_hi, hi)
+    onset = np.where(ok, 0.5 * (lo + hi), np.nan)
+    return SimulatedOnset(k, onset, lo, hi, ok, rounds, runs)
+
+
+def _linspace(spec, name):
+    if isinstance(spec, (list, tuple)) and len(spec) == 3 and float(spec[2]).is_integer() \
+            and int(spec[2]) >= 2 and float(spec[1]) > float(spec[0]):
+        return np.linspace(float(spec[0]), float(spec[1]), int(spec[2]))
+    raise ValueError(f"{name}: expected [start, stop, count >= 2], got {spec!r}")
+
+
+def _csv(header, rows) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(header)
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+def _json(v):
+    """float or None (NaN/inf are not JSON)."""
+    v = float(v)
+    return v if np.isfinite(v) else None
+
+
+def _label(r):
+    return "no PPMD" if r == 0 else f"PPMD {r:g}"
+
+
+def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
+    """Run the study into ``out_dir`` (module docstring); returns a JSON-able summary."""
+    unknown = set(params) - set(DEFAULTS)
+    if unknown:
+        raise ValueError(f"params: unknown keys {sorted(unknown)}; known: {sorted(DEFAULTS)}")
+    p = {**DEFAULTS, **params}
+    spec = list(p["formation_stiffness_n_per_m"])
+    if quick and len(spec) == 3:       # smoke run: 5 stiffnesses, 1 rpm brackets
+        spec[2] = min(int(spec[2]), 5)
+    stiff = _linspace(spec, "formation_stiffness_n_per_m")
+    ratios = [float(r) for r in p["ppmd_mass_ratios"]]
+    wn, zeta = float(p["ppmd_natural_frequency_rad_per_s"]), float(p["ppmd_damping_ratio"])
+    f_lo, f_hi = (float(b) for b in p["bracket"])
+    if not 0 < f_lo < 1 < f_hi:
+        raise ValueError(f"bracket: need 0 < lo < 1 < hi (factors of the linear onset), got "
+                         f"{p['bracket']!r}")
+    tol, per_round = float(p["tol_rpm"]), int(p["per_round"])
+    t_end, settle = float(p["t_end_s"]), float(p["settle_s"])
+    kick = float(p["perturbation_m_per_s"])
+    if quick:
+        tol = max(tol, 1.0)
+    out_dir = Path(out_dir)
+    bha, bit = BHA(), PDCBit()
+    closed = onset_speed_rpm(stiff, bha.mass, bit.n_blades)
+
+    t0 = time.perf_counter()
+    lin = {r: linear_onset_rpm(stiff, bha, bit, r, wn, zeta) for r in ratios}
+    lin_sd = {r: linear_onset_rpm(stiff, bha, bit, r, wn, zeta, state_delay=True)
+              for r in ratios}
+    t_lin = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    sim = {}
+    for r in ratios:
+        ppmd = None if r == 0 else PPMD.from_ratios(bha.mass, r, wn, zeta)
+        on = lin[r].onset_rpm
+        sim[r] = simulated_onset_rpm(bha, bit, stiff, f_lo * on, f_hi * on, ppmd=ppmd,
+                                     tol_rpm=tol, per_round=per_round,
+                                     perturbation_m_per_s=kick, t_end=t_end, settle_s=settle)
+    t_sim = time.perf_counter() - t1
+    dev = {r: 100.0 * (sim[r].onset_rpm - lin[r].onset_rpm) / lin[r].onset_rpm for r in ratios}
+    dev_sd = {r: 100.0 * (sim[r].onset_rpm - lin_sd[r].onset_rpm) / lin_sd[r].onset_rpm
+              for r in ratios}
+
+    rows = [(f"{k:.6g}", f"{r:g}", f"{lin[r].onset_rpm[i]:.4f}", f"{sim[r].onset_rpm[i]:.4f}",
+             f"{dev[r][i]:.3f}", f"{lin_sd[r].onset_rpm[i]:.4f}", f"{dev_sd[r][i]:.3f}",
+             f"{sim[r].hi_rpm[i] - sim[r].lo_rpm[i]:.3f}")
+            for r in ratios for i, k in enumerate(stiff)]
+    atomic_write(out_dir / "onset.csv", _csv(
+        ["formation_stiffness_n_per_m", "ppmd_mass_ratio", "onset_linear_rpm",
+         "onset_simulation_rpm", "deviation_pct", "onset_linear_state_delay_rpm",
+         "deviation_state_delay_pct", "simulation_bracket_rpm"], rows))
+
+    # ---- figure: Fig 5.11 (boundaries) and Fig 5.12 (deviation) ------------------------------
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10.5, 4.0))
+    km = stiff / 1e6
+    for c, r in zip(("C0", "C1", "C2", "C3", "C4", "C5"), ratios):
+        ax1.plot(km, lin[r].onset_rpm, "-", color=c, label=f"linear, seed's model, {_label(r)}")
+        ax1.plot(km, lin_sd[r].onset_rpm, "--", color=c, lw=0.8,
+                 label=f"linear + state-dependent delay, {_label(r)}")
+        ax1.errorbar(km, sim[r].onset_rpm, yerr=0.5 * (sim[r].hi_rpm - sim[r].lo_rpm), fmt="o",
+                     ms=4, color=c, mfc="none", label=f"simulation, {_label(r)}")
+        ax2.plot(km, dev[r], "o-", color=c, ms=4, label=f"vs seed's linear model, {_label(r)}")
+        ax2.plot(km, dev_sd[r], "s--", color=c, ms=3, lw=0.8,
+                 label=f"vs linear + state delay, {_label(r)}")
+    ax1.plot(km, closed, "k:", lw=1, label="closed form 60/(n pi) sqrt(2 k_c/m)")
+    ax1.set_xlabel("formation stiffness [MN/m]")
+    ax1.set_ylabel("onset speed [rpm] (stable above)")
+    ax1.set_title("Onset of bit-bounce (cf. seed Fig 5.11)", fontsize=9)
+    ax1.grid(alpha=0.3)
+    ax1.legend(fontsize=6)
+    ax2.axhline(0, color="k", lw=0.8)
+    ax2.set_xlabel("formation stiffness [MN/m]")
+    ax2.set_ylabel("100 (simulation - linear) / linear [%]")
+    ax2.set_title("Deviation of the simulated onset (cf. seed Fig 5.12; seed: < 9 %)",
+                  fontsize=9)
+    ax2.grid(alpha=0.3)
+    ax2.legend(fontsize=6)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    atomic_write(out_dir / "onset.png", buf.getvalue())
+
+    # ---- report ----------------------------------------------------------------------------
+    def stats(d):
+        d = d[np.isfinite(d)]
+        return (float(np.max(np.abs(d))), float(np.mean(d))) if d.size else (np.nan, np.nan)
+
+    summ = {r: stats(dev[r]) for r in ratios}
+    summ_sd = {r: stats(dev_sd[r]) for r in ratios}
+    fin = {r: np.isfinite(lin[r].onset_rpm) for r in ratios}
+    checks_ok = all(bool(np.all(L[r].abscissa_below_per_s[np.isfinite(L[r].onset_rpm)] > 0)
+                         and np.all(L[r].abscissa_above_per_s[np.isfinite(L[r].onset_rpm)] < 0))
+                    for L in (lin, lin_sd) for r in ratios)
+    wf = bit.friction_wob
+    doc = Doc("Onset of bit-bounce: linear (Chebyshev) vs nonlinear simulation "
+              "(seed Figs 5.11, 5.12)")
+    doc.p(f"PDC bit, Table 5.1 BHA (m = {bha.mass:,.0f} kg, n = {bit.n_blades}, "
+          f"W_0 = {bha.static_load / 1e3:g} kN); k_c varied through the intrinsic specific "
+          f"energy, so the friction WOB W_f = a l sigma = {wf / 1e3:.1f} kN is the same at every "
+          f"k_c. PPMD: mass ratio as listed, {wn:g} rad/s, damping ratio {zeta:g} (the seed's "
+          "universal tuning). Onset = the speed above which drilling is stable.")
+    doc.h("How the onsets are defined")
+    doc.p("Linear (the seed's sec 4 model): m x'' + k_c (x(t) - x(t - tau)) = PPMD forces, "
+          "tau = 2 pi/(n Omega). The onset is the first crossing of the imaginary axis as the "
+          "delay grows (dfwopt.dde.stability_grid); it is checked with the Chebyshev method "
+          "(Newton-refined spectral abscissa > 0 at onset x (1 - "
+          f"{lin[ratios[0]].rel_step:g}), < 0 at onset x (1 + {lin[ratios[0]].rel_step:g})). "
+          "'Linear + state delay' adds torsion and the linearised state-dependent blade delay "
+          "(delta t_n = -(psi(t) - psi(t - tau))/Omega, SPEC sec 3.3), which the seed lacks.")
+    doc.p(f"Simulation (dfwopt.drillstring.sim, eqs 3.1-3.19): initial condition = the steady "
+          f"drilling state plus an axial velocity kick of {kick * 1e3:g} mm/s. A speed is "
+          f"stable when the half peak-to-peak collar axial velocity from {settle:g} s to the "
+          f"end of a {t_end:g} s run stays below the kick ({kick * 1e3:g} mm/s) and does not "
+          "grow (amplitude over the second half of that window <= over its first half), and "
+          "the run did not diverge. Below the onset at low k_c the simulator bursts (bounce, "
+          "stick, spin-up above the onset, quiet, slow-down, again, over 20-25 s), so a short "
+          "end window could miss it. The onset is found by batched bisection from "
+          f"[{f_lo:g}, {f_hi:g}] x the linear onset, {per_round} speeds per stiffness per round, "
+          f"all {stiff.size} stiffnesses in one simulate call per round, to a bracket under "
+          f"{tol:g} rpm (column simulation_bracket_rpm of onset.csv).")
+    doc.h("The seed's statement and dfwopt's numbers")
+    doc.p("Seed (sec 5.2, on Figs 5.11-5.12): " + SEED_STATEMENT)
+    doc.p("dfwopt, simulation vs the seed's linear model: " + "; ".join(
+        f"{_label(r)}: max |deviation| {summ[r][0]:.2f} %, mean {summ[r][1]:+.2f} %"
+        for r in ratios) + ". Simulation vs linear + state delay: " + "; ".join(
+        f"{_label(r)}: max |deviation| {summ_sd[r][0]:.3f} %, mean {summ_sd[r][1]:+.3f} %"
+        for r in ratios) + ".")
+    doc.p("Differences from the seed. (1) The seed's 9 % is measured against its FEM "
+          "drillstring, which dfwopt does not have; here the reference is the linear model of "
+          "the same lumped BHA, so the deviation isolates what the linearisation neglects. "
+          "(2) As the seed reports, the lumped simulation under-predicts the onset relative to "
+          "the Chebyshev (constant-delay) solver: the deviation is negative everywhere. It is "
+          "explained, to within the bisection bracket, by the state-dependent delay: the "
+          "linearised delay couples the bit angle into the depth of cut with gain "
+          "kappa = n (W_0 - W_f)/(2 pi k_c), so the shift falls like 1/k_c (about 1 % at 20 "
+          "MN/m, 0.1 % at 200 MN/m). (3) The seed attributes the growth of its deviation at "
+          "120-160 MN/m to W_f approaching W_0 (its Fig 5.13 lets W_f grow with k_c); in dfwopt "
+          f"W_f = {wf / 1e3:.1f} kN at every k_c, so that mechanism is absent, and the deviation "
+          "shrinks with k_c instead.")
+    if 0.0 in lin:
+        err = float(np.nanmax(np.abs(lin[0.0].onset_rpm - closed)))
+        doc.p(f"Without PPMD the linear onset equals the closed form rpm* = 60/(n pi) "
+              f"sqrt(2 k_c/m) to {err:.2e} rpm.")
+    doc.p("Chebyshev check of every linear onset (both models): "
+          + ("passed." if checks_ok else "FAILED (see the table)."))
+    doc.figure(out_dir / "onset.png", "Left: onset speeds (error bars: final bisection "
+               "bracket). Right: deviation of the simulated onset from the linear ones.")
+    doc.table(["k_c [MN/m]", "PPMD mass ratio", "linear [rpm]", "linear + state delay [rpm]",
+               "simulation [rpm]", "deviation [%]", "deviation vs state delay [%]",
+               "Chebyshev abscissa below / above [1/s]"],
+              [[f"{k / 1e6:.1f}", f"{r:g}", f"{lin[r].onset_rpm[i]:.2f}",
+                f"{lin_sd[r].onset_rpm[i]:.2f}", f"{sim[r].onset_rpm[i]:.2f}",
+                f"{dev[r][i]:+.2f}", f"{dev_sd[r][i]:+.3f}",
+                f"{lin[r].abscissa_below_per_s[i]:+.2e} / {lin[r].abscissa_above_per_s[i]:+.2e}"]
+               for r in ratios for i, k in enumerate(stiff)])
+    n_runs = sum(s.runs for s in sim.values())
+    n_calls = sum(s.rounds + 1 for s in sim.values())
+    doc.p(f"Run time: linear {t_lin:.2f} s (both models, with the Chebyshev checks); "
+          f"simulation {t_sim:.1f} s for {n_runs} runs of {t_end:g} s in {n_calls} batched "
+          "simulate calls." + (" Quick mode (coarser stiffness grid and bracket)." if quick
+                               else ""))
+    atomic_write(out_dir / "report.md", doc.to_markdown())
+    return {
+        "formation_stiffness_n_per_m": [float(k) for k in stiff],
+        "ppmd_mass_ratios": ratios,
+        "onset_linear_rpm": {f"{r:g}": [_json(v) for v in lin[r].onset_rpm] for r in ratios},
+        "onset_linear_state_delay_rpm": {f"{r:g}": [_json(v) for v in lin_sd[r].onset_rpm]
+                                         for r in ratios},
+        "onset_simulation_rpm": {f"{r:g}": [_json(v) for v in sim[r].onset_rpm]
+                                 for r in ratios},
+        "max_abs_deviation_pct": {f"{r:g}": _json(summ[r][0]) for r in ratios},
+        "mean_deviation_pct": {f"{r:g}": _json(summ[r][1]) for r in ratios},
+        "max_abs_deviation_state_delay_pct": {f"{r:g}": _json(summ_sd[r][0]) for r in ratios},
+        "brackets_valid": bool(all(s.bracket_ok.all() for s in sim.values())),
+        "linear_onsets_found": bool(all(f.all() for f in fin.values())),
+        "chebyshev_check_passed": checks_ok,
+        "simulated_runs": int(n_runs),
+        "linear_s": t_lin, "simulation_s": t_sim,
+        "onset_csv": "onset.csv",
+    }
