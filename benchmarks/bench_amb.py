@@ -31,8 +31,10 @@ def baseline(spec, rotor, motion, duration, method):
     fu = rotor.mass * spec.eccentricity * spec.spin_speed**2
     vs, isat = spec.voltage_limit, spec.current_limit
 
+    stator = motion.interpolant()  # the same cubic spline as dfwopt's, built once
+
     def rhs(t, x):
-        u = motion.stator(np.array([t]))[0]
+        u = stator(t)
         f = np.array([fu * np.cos(spec.spin_speed * t), fu * np.sin(spec.spin_speed * t),
                       0.0, 0.0, 0.0])
         v = Cv @ x
@@ -49,7 +51,7 @@ def baseline(spec, rotor, motion, duration, method):
     sol = solve_ivp(rhs, (0.0, duration), x0, method=method, rtol=1e-6, atol=1e-12,
                     max_step=1.0 / (8 * spec.spin_frequency_hz))
     wall = time.perf_counter() - t0
-    y = Cy @ sol.y - motion.stator(sol.t).T
+    y = Cy @ sol.y - stator(sol.t).T
     peak = float(np.hypot(y[0], y[1]).max())
     return wall, sol.t.size, peak
 

@@ -302,8 +302,8 @@ class GainDesign:
     constraints: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        return {"radial": {"gp": self.radial_gp, "gd_s": self.radial_gd},
-                "axial": {"gp": self.axial_gp, "gd_s": self.axial_gd},
+        return {"radial": {"gp": self.radial_gp, "gd": self.radial_gd},
+                "axial": {"gp": self.axial_gp, "gd": self.axial_gd},
                 "objective": self.objective, "objective_value": self.objective_value,
                 "status": self.status, "iterations": self.iterations,
                 "solve_time_s": self.solve_time_s, "constraints": self.constraints}

@@ -109,10 +109,25 @@ class BHAMotion:
 
     def stator(self, t) -> np.ndarray:
         """Stator displacement at the 5 axes ``[xA, yA, xB, yB, z]`` at times ``t``,
-        shape ``(len(t), 5)`` (linear interpolation)."""
-        cols = (self.lateral_a[:, 0], self.lateral_a[:, 1], self.lateral_b[:, 0],
-                self.lateral_b[:, 1], self.axial)
-        return np.stack([np.interp(t, self.t, c) for c in cols], axis=1)
+        shape ``(len(t), 5)``.
+
+        Cubic-spline interpolation (continuous acceleration): a drillstring history sampled
+        at its 2 ms step and interpolated linearly would kick the rotor at 500 Hz and its
+        harmonics, right at the spin frequency and into the amplifier. Outside the samples
+        the end values are held.
+        """
+        tt = np.clip(np.asarray(t, dtype=float), self.t[0], self.t[-1])
+        return self.interpolant()(tt)
+
+    def interpolant(self):
+        """Callable ``t -> (len(t), 5)`` stator displacement (see :meth:`stator`); t inside
+        the samples."""
+        from scipy.interpolate import CubicSpline, interp1d
+        cols = np.stack([self.lateral_a[:, 0], self.lateral_a[:, 1], self.lateral_b[:, 0],
+                         self.lateral_b[:, 1], self.axial], axis=1)
+        if self.t.size < 4:
+            return interp1d(self.t, cols, axis=0)
+        return CubicSpline(self.t, cols, axis=0)
 
 
 def harmonic_bha_motion(duration: float, top_drive_speed: float, lateral_amplitude: float,
