@@ -175,6 +175,23 @@ def test_first_order_actuator_lag_changes_the_response():
                b.metrics.axial_velocity_amplitude_mm_per_s[0]) > 0.1
 
 
+def test_torsional_ppmd_changes_little():
+    """Seed conclusion (j): a torsional degree of freedom on the PPMD neither helps nor harms;
+    from the steady state the spinning ring stays in equilibrium."""
+    from dataclasses import replace
+    jf = 0.15 * BHA0.inertia
+    ft = replace(UNIVERSAL, inertia=jf, torsional_stiffness=jf * 1.2**2,
+                 torsional_damping=2 * 0.3 * jf * 1.2)
+    speeds = rpm(80, 140)
+    a = simulate(BHA0, PDC, speeds, formation_stiffness=[120e6] * 2, ppmd=UNIVERSAL,
+                 record=False).metrics.axial_velocity_amplitude_mm_per_s
+    b = simulate(BHA0, PDC, speeds, formation_stiffness=[120e6] * 2, ppmd=ft,
+                 perturbation_m_per_s=[1e-3, 0.0],
+                 record=False).metrics.axial_velocity_amplitude_mm_per_s
+    assert b[0] == pytest.approx(a[0], rel=0.05)
+    assert b[1] < 1e-6
+
+
 def test_shock_absorber_holds_the_static_preload_in_steady_drilling():
     w_abs = 2 * math.pi * 50.0  # 50 Hz, critically damped: a stable tuning in this model
     sa = ShockAbsorber(stiffness=200 * w_abs**2, damping=2 * 1.0 * 200 * w_abs)

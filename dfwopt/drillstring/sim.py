@@ -3,7 +3,13 @@
 One call of :func:`simulate` integrates P runs at once (different speeds, formation
 stiffnesses, attachments, initial conditions) in a compiled kernel
 (:mod:`dfwopt.drillstring._kernels`, which documents the integration scheme, the delay
-search and the stick/slip rule).
+search and the stick/slip rule). In short: classical RK4 at a fixed step (default 2 ms, or
+0.25 / the fastest natural frequency of the batch), the delayed surface interpolated (cubic
+Hermite) from a bounded ring of past samples found by the bit angle; a bit that stops sticks
+(no backward spin) until the drill-pipe torque exceeds the torque the rock holds at rest;
+off bottom the bit forces vanish. Runs that blow up, or whose blade delay outgrows the ring,
+stop with a status and ``inf`` metrics. Halving the step from 2 ms changes limit-cycle
+amplitudes by under 3 % (tests).
 
 Model (x downwards = penetration, phi = bit angle; SI units)
 -----------------------------------------------------------
@@ -25,7 +31,10 @@ Model (x downwards = penetration, phi = bit angle; SI units)
   non-zero (otherwise its inertia J_f rides rigidly with the collar).
 * Shock absorber (5.1): bit sub of mass m_abs on k_abs, c_abs below the collar.
 * Proof masses (APMD stage): ``n_modules`` axial masses on springs/dampers to the collar, each
-  optionally driven by a linear actuator (see :class:`ProofMasses`).
+  optionally driven by a linear actuator (see :class:`ProofMasses`, :class:`LinearActuator`):
+  the APMD stage adds its AMB loop (PD + amplifier + sensor, linearised) as the actuator's
+  state space from the module's relative displacement/velocity to its force, with a force
+  limit for saturation; its states are integrated with the rest.
 * Lateral (3.4-3.9, 3.28), when ``lateral`` is given: y, z of the collar on a lateral
   stiffness/damping (stabilisers), unbalance ``m e_0 phi'^2`` rotating with the collar,
   wellbore contact ``K_b (r - r_c)`` with sliding friction ``mu_w`` opposing the whirl, and
@@ -388,6 +397,7 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
             s[K.S_W] = w_d[p]
             s[K.S_V] = v0 + pert[p]
             s[K.S_VF] = s[K.S_VA] = v0
+            s[K.S_WF] = w_d[p]  # a torsional PPMD ring spins with the collar
             xb0 = 0.0
             if a is not None:
                 s[K.S_XA] = -bha.static_load / a.stiffness if a.stiffness > 0 else 0.0
