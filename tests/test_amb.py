@@ -211,6 +211,16 @@ def test_gain_nlp_meets_its_constraints():
     assert d.constraints["gain_range_radial_gp"]["binding"]  # max stiffness: at the box
 
 
+def test_dominant_component_of_a_whirl_and_of_a_drifting_vibration():
+    from dfwopt.amb.gains import dominant_component
+    t = np.linspace(0, 2, 4001)
+    w, r = dominant_component(t, 3e-3 * np.exp(-1j * 20.0 * t) + 1e-4 * np.exp(1j * 90 * t))
+    assert w == pytest.approx(-20.0, abs=np.pi)  # backward whirl, 0.5 Hz bins
+    assert 3.1e-3 <= r <= 3.1e-3 * 1.05  # peak deviation from the (partial-cycle) mean
+    w, a = dominant_component(t, 0.005 * t + 1e-3 * np.sin(40.0 * t))
+    assert w == pytest.approx(40.0, abs=np.pi) and a == pytest.approx(1e-3, rel=0.05)
+
+
 def test_gain_nlp_reports_an_infeasible_decay_rate():
     with pytest.raises(InfeasibleError, match="decay_rate") as exc:
         select_gains(dataclasses.replace(SPEC, decay_rate=2000.0, max_sensitivity=None), ROTOR,

@@ -51,7 +51,7 @@ from .loop import AXIAL, RADIAL, axis_params, closed_loop, equivalent_damping, \
 #: Frequencies of the sensitivity constraint [rad/s]: 1 Hz - 5 kHz.
 SENSITIVITY_OMEGA = 2 * np.pi * np.logspace(0.0, np.log10(5000.0), 160)
 
-__all__ = ["GainDesign", "Disturbance", "design_disturbances", "select_gains",
+__all__ = ["GainDesign", "Disturbance", "design_disturbances", "dominant_component", "select_gains",
            "smoothed_abscissa", "smoothed_sensitivity_peak", "noise_rms", "subsystem_affine", "AffineLoop"]
 
 
@@ -221,19 +221,62 @@ class Disturbance:
     part: tuple
 
 
-def design_disturbances(spec, rotor) -> list[Disturbance]:
-    """Unbalance at the spin speed, BHA lateral whirl at the top-drive speed and BHA axial
-    vibration at its dominant frequency (the cases of the seed's sec 5.4)."""
+def dominant_component(t, z):
+    """Dominant harmonic of a sampled signal: ``(omega [rad/s], amplitude)``.
+
+    ``z`` is real (axial) or complex (lateral ``x + j y``: a positive ``omega`` is forward
+    whirl). The signal is centred (lateral) or detrended (axial: the rate of penetration)
+    and the frequency is the largest FFT bin (Hann window); the
+    amplitude is the signal's peak deviation, so that one harmonic of that size bounds it.
+    """
+    t = np.asarray(t, dtype=float)
+    z = np.asarray(z)
+    if t.size < 8:
+        raise ValueError("dominant_component needs at least 8 samples")
+    tu = np.linspace(t[0], t[-1], t.size)
+    zu = np.interp(tu, t, z.real) + (1j * np.interp(tu, t, z.imag) if np.iscomplexobj(z) else 0)
+    if np.iscomplexobj(z):
+        zu = zu - zu.mean()  # a whirl about the hole's axis
+    else:
+        zu = zu - np.polyval(np.polyfit(tu - tu[0], zu, 1), tu - tu[0])  # the ROP drift
+    spec_ = np.fft.fft(zu * np.hanning(zu.size))
+    f = np.fft.fftfreq(zu.size, tu[1] - tu[0])
+    spec_[0] = 0.0
+    if not np.iscomplexobj(z):
+        spec_[f < 0] = 0.0
+    k = int(np.argmax(np.abs(spec_)))
+    return 2.0 * np.pi * float(f[k]), float(np.max(np.abs(zu)))
+
+
+def design_disturbances(spec, rotor, motion=None) -> list[Disturbance]:
+    """Unbalance at the spin speed and the BHA's lateral and axial vibration (seed sec 5.4).
+
+    Without ``motion``, the BHA whirls forward at the top-drive speed with radius
+    ``bha_lateral_amplitude`` and vibrates axially with ``bha_axial_amplitude`` at
+    ``axial_excitation_frequency``. With a :class:`~dfwopt.amb.levitation.BHAMotion`, each
+    component is its dominant harmonic at its peak amplitude (:func:`dominant_component`).
+    """
     fu = rotor.mass * spec.eccentricity * spec.spin_speed**2
-    lat = spec.bha_lateral_amplitude
-    return [
-        Disturbance("unbalance", "f", spec.spin_speed,
-                    np.array([fu, -1j * fu, 0, 0, 0], dtype=complex), RADIAL),
-        Disturbance("bha_lateral_whirl", "u", spec.top_drive_speed,
-                    np.array([lat, -1j * lat, lat, -1j * lat, 0], dtype=complex), RADIAL),
-        Disturbance("bha_axial", "u", spec.axial_excitation_frequency,
-                    np.array([0, 0, 0, 0, spec.bha_axial_amplitude], dtype=complex), AXIAL),
-    ]
+    out = [Disturbance("unbalance", "f", spec.spin_speed,
+                       np.array([fu, -1j * fu, 0, 0, 0], dtype=complex), RADIAL)]
+    if motion is None:
+        lat = spec.bha_lateral_amplitude
+        return out + [
+            Disturbance("bha_lateral_whirl", "u", spec.top_drive_speed,
+                        np.array([lat, -1j * lat, lat, -1j * lat, 0], dtype=complex), RADIAL),
+            Disturbance("bha_axial", "u", spec.axial_excitation_frequency,
+                        np.array([0, 0, 0, 0, spec.bha_axial_amplitude], dtype=complex), AXIAL)]
+    wa, ra = dominant_component(motion.t, motion.lateral_a[:, 0] + 1j * motion.lateral_a[:, 1])
+    wb, rb = dominant_component(motion.t, motion.lateral_b[:, 0] + 1j * motion.lateral_b[:, 1])
+    wz, az = dominant_component(motion.t, motion.axial)
+    w = wa if ra >= rb else wb
+    sgn = 1.0 if w >= 0 else -1.0  # backward whirl: y lags by -90 deg
+    return out + [
+        Disturbance("bha_lateral_whirl", "u", abs(w),
+                    np.array([ra, -1j * sgn * ra, rb, -1j * sgn * rb, 0], dtype=complex),
+                    RADIAL),
+        Disturbance("bha_axial", "u", max(abs(wz), 1e-3),
+                    np.array([0, 0, 0, 0, az], dtype=complex), AXIAL)]
 
 
 @dataclass(frozen=True)
@@ -309,8 +352,13 @@ class GainDesign:
                 "solve_time_s": self.solve_time_s, "constraints": self.constraints}
 
 
-def select_gains(spec, rotor, *, smoothing: float = 2.0, max_iter: int = 200) -> GainDesign:
+def select_gains(spec, rotor, *, motion=None, smoothing: float = 2.0,
+                 max_iter: int = 200) -> GainDesign:
     """Solve the gain NLP (module docstring) for ``spec`` (an ``AMBSpec``) and ``rotor``.
+
+    ``motion`` (a :class:`~dfwopt.amb.levitation.BHAMotion`, optional) sets the BHA design
+    disturbances (:func:`design_disturbances`). ``smoothing`` is the temperature T [1/s] of
+    the smoothed spectral abscissa.
 
     Raises
     ------
@@ -323,6 +371,7 @@ def select_gains(spec, rotor, *, smoothing: float = 2.0, max_iter: int = 200) ->
     ref = {"radial": (spec.radial.proportional_gain, spec.radial.derivative_gain),
            "axial": (spec.axial.proportional_gain, spec.axial.derivative_gain)}
     parts = {"radial": RADIAL, "axial": AXIAL}
+    dists = design_disturbances(spec, rotor, motion)
     opti = ca.Opti()
     p = {k: opti.variable(2) for k in parts}  # gains / reference gains
     for k in parts:
@@ -372,7 +421,7 @@ def select_gains(spec, rotor, *, smoothing: float = 2.0, max_iter: int = 200) ->
             + p[k][1] * ca.DM(Sinv @ dirs[1] @ S)
         n = A0.shape[0]
         amp = {"i": {}, "v_pa": {}, "y_rel": {}}
-        for dist in design_disturbances(spec, rotor):
+        for dist in dists:
             if tuple(dist.part) != tuple(part):
                 continue
             bvec = Sinv @ (aff.B[dist.inp] @ dist.amplitude)

@@ -134,7 +134,7 @@ def run_amb_stage(spec: AMBSpec, rotor: FlywheelRotor, bha_motion: BHAMotion | N
     motion = bha_motion if bha_motion is not None else harmonic_bha_motion(
         duration, spec.top_drive_speed, spec.bha_lateral_amplitude, spec.bha_axial_amplitude,
         spec.axial_excitation_frequency)
-    design: GainDesign = select_gains(spec, rotor)
+    design: GainDesign = select_gains(spec, rotor, motion=bha_motion)
     cands = [Candidate("nlp", (design.radial_gp, design.radial_gd),
                        (design.axial_gp, design.axial_gd)),
              Candidate("table_5_7", (spec.radial.proportional_gain, spec.radial.derivative_gain),
