@@ -383,3 +383,26 @@ def test_recorded_accelerations_are_the_derivatives_of_the_velocities():
     ay = np.gradient(np.gradient(y, t), t)
     assert np.allclose(ay[200:-200], r.lateral_acceleration_y[0][200:-200],
                        atol=2e-3 * np.abs(r.lateral_acceleration_y[0]).max())
+
+
+def test_verification_of_proof_mass_candidates_in_one_batch():
+    """APMD-stage use: several proof-mass designs verified together; a module equal to the
+    universal PPMD gets the same verdict values as the PPMD itself."""
+    f = UNIVERSAL
+    ops = [(rpm_to_rad_s(120.0), 120e6), (rpm_to_rad_s(140.0), 80e6)]
+    one = ProofMasses([f.mass], [f.stiffness], [f.damping])
+    four = ProofMasses([f.mass / 4] * 4, [f.stiffness / 4] * 4, [f.damping / 4] * 4)
+    th = VibrationThresholds()
+    lag = LinearActuator(A=[[-200.0]], B=[[0.0, 0.0]], C=[0.0], D=[0.0, 0.0])  # inert
+    four_act = ProofMasses(four.mass, four.stiffness, four.damping, actuator=lag)
+    v1, v4, v4a = verify_candidates(BHA0, PDC, [one, four, four_act], ops, th, stage="apmd",
+                                    t_end=10.0)
+    ref = verify_candidates(BHA0, PDC, [f], ops, th, t_end=10.0)[0]
+    for a, b, c in zip(v1.checks, v4.checks, ref.checks):
+        assert a.name == c.name and a.scenario == c.scenario
+        assert a.value == pytest.approx(c.value, rel=1e-6, abs=1e-9)
+        assert b.value == pytest.approx(c.value, rel=1e-6, abs=1e-9)
+    assert [a.value for a in v4a.checks] == [b.value for b in v4.checks]
+    assert v1.stage == "apmd"
+    with pytest.raises(ValueError, match="candidates"):
+        verify_candidates(BHA0, PDC, [one, f], ops, th)

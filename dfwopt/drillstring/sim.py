@@ -241,7 +241,8 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
     formation_stiffness : (P,) k_c [N/m] per run, overriding the bit's (PDC: scales eps).
     ppmd, shock_absorber : one attachment for all runs, or a list of P (None = absent).
     unsprung_mass : scalar or (P,) mass [kg] added rigidly to the collar.
-    proof_masses : :class:`ProofMasses` (APMD), optional.
+    proof_masses : :class:`ProofMasses` (APMD) or a tuple (mass, stiffness, damping) of
+        (M,) or (P, M) arrays; optional.
     initial : ``"steady"`` (steady drilling state plus an axial velocity kick
         ``perturbation_m_per_s``) or ``"startup"`` (bit at rest on a flat bottom, W_0 applied
         at t = 0, top drive ramped linearly from rest to w_d over ``ramp_s``); one for all
@@ -291,6 +292,10 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
         raise ValueError(f"surface: must be 'memory' or 'trajectory', got {surface!r}")
 
     # ---- proof masses ----------------------------------------------------------------------
+    if isinstance(proof_masses, (tuple, list)):
+        if len(proof_masses) != 3:
+            raise ValueError("proof_masses: expected ProofMasses or (mass, stiffness, damping)")
+        proof_masses = ProofMasses(*proof_masses)
     if proof_masses is not None:
         pm_m = np.asarray(proof_masses.mass, float)
         M = pm_m.shape[-1] if pm_m.ndim else 1

@@ -24,7 +24,7 @@ import numpy as np
 from ..schema import q
 from ..verify import Check, Verdict
 from .params import BHA, PPMD, PDCBit, RollerConeBit, rad_s_to_rpm
-from .sim import simulate
+from .sim import LinearActuator, ProofMasses, simulate
 
 __all__ = ["VibrationThresholds", "verify_candidates", "onset_speed", "SCENARIOS"]
 
@@ -44,12 +44,42 @@ class VibrationThresholds:
                                     "first half (both floored at 1e-3 mm/s)")
 
 
+def _stack_proof_masses(cands, repeat):
+    """One ProofMasses with (P, M) arrays from per-candidate ones with (M_c,) arrays.
+
+    Candidates with fewer modules (or actuator states) are padded with inert ones: a 1 kg
+    mass with no spring, damper or actuator force, which moves freely and acts on nothing."""
+    M = max(np.size(c.mass) for c in cands)
+    na = max((np.shape(c.actuator.A)[-1] for c in cands if c.actuator is not None), default=0)
+    P = len(cands) * repeat
+    mass, k, c_ = np.ones((P, M)), np.zeros((P, M)), np.zeros((P, M))
+    A, B, C = np.zeros((P, M, na, na)), np.zeros((P, M, na, 2)), np.zeros((P, M, na))
+    D, fmax = np.zeros((P, M, 2)), np.full((P, M), np.inf)
+    for i, cand in enumerate(cands):
+        rows = slice(i * repeat, (i + 1) * repeat)
+        m = np.size(cand.mass)
+        mass[rows, :m] = np.asarray(cand.mass, float)
+        k[rows, :m] = np.asarray(cand.stiffness, float)
+        c_[rows, :m] = np.asarray(cand.damping, float)
+        act = cand.actuator
+        if act is not None:
+            n = np.shape(act.A)[-1]
+            A[rows, :m, :n, :n] = np.broadcast_to(np.asarray(act.A, float), (m, n, n))
+            B[rows, :m, :n, :] = np.broadcast_to(np.asarray(act.B, float), (m, n, 2))
+            C[rows, :m, :n] = np.broadcast_to(np.asarray(act.C, float), (m, n))
+            D[rows, :m, :] = np.broadcast_to(np.asarray(act.D, float), (m, 2))
+            fmax[rows, :m] = np.broadcast_to(np.asarray(act.force_limit, float), (m,))
+    actuator = LinearActuator(A, B, C, D, fmax) if na or any(
+        c.actuator is not None for c in cands) else None
+    return ProofMasses(mass, k, c_, actuator=actuator)
+
+
 def _describe_point(speed_rad_s, k_c):
     return f"{rad_s_to_rpm(speed_rad_s):.4g} rpm, k_c {k_c / 1e6:.4g} MN/m"
 
 
 def verify_candidates(bha: BHA, bit: PDCBit | RollerConeBit,
-                      candidates: Sequence[PPMD | None],
+                      candidates: Sequence[PPMD | ProofMasses | None],
                       operating_points: Sequence[tuple[float, float]],
                       thresholds: VibrationThresholds, *, stage: str = "ppmd",
                       t_end: float = 20.0, quick: bool = False,
@@ -61,7 +91,9 @@ def verify_candidates(bha: BHA, bit: PDCBit | RollerConeBit,
     Parameters
     ----------
     bha, bit : the BHA and its bit.
-    candidates : PPMD designs (``None`` = the bare BHA).
+    candidates : PPMD designs (``None`` = the bare BHA), or, for the APMD stage, all
+        :class:`~dfwopt.drillstring.sim.ProofMasses` with (M,) arrays, stacked into one
+        batch (fewer modules are padded with inert ones).
     operating_points : ``(speed_rad_s, k_c_n_per_m)`` pairs.
     thresholds : :class:`VibrationThresholds`.
     stage : the stage name recorded in the verdicts.
@@ -100,6 +132,13 @@ def verify_candidates(bha: BHA, bit: PDCBit | RollerConeBit,
                 speeds[i], kcs[i] = w, k
                 ppmds.append(cands[c])
                 inits.append(scen)
+    if all(isinstance(c, ProofMasses) for c in cands):
+        if "proof_masses" in attachments:
+            raise ValueError("proof_masses: given both as candidates and as an attachment")
+        attachments = dict(attachments, proof_masses=_stack_proof_masses(cands, O * S))
+        ppmds = None
+    elif any(isinstance(c, ProofMasses) for c in cands):
+        raise ValueError("candidates: either all ProofMasses (APMD) or all PPMD/None")
     res = simulate(bha, bit, speeds, formation_stiffness=kcs, ppmd=ppmds, initial=inits,
                    perturbation_m_per_s=perturbation_m_per_s, ramp_s=ramp_s, t_end=t_end,
                    dt=dt, record=False, **attachments)
