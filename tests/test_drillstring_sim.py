@@ -106,7 +106,7 @@ def test_limit_cycle_frequency_below_onset_is_the_linear_crossing_frequency():
     w = rpm_to_rad_s(0.97 * linear_onset_rpm(kc))
     r = simulate(BHA0, PDC, [w], formation_stiffness=[kc], perturbation_m_per_s=5e-4,
                  t_end=30.0)
-    tau = PDC.delay(w)
+    tau = PDC.delay(rpm_to_rad_s(linear_onset_rpm(kc)))  # the delay at onset
     assert r.metrics.axial_velocity_amplitude_mm_per_s[0] > 5.0  # it did grow
     assert dominant_frequency(r.t, r.axial_velocity[0], 10.0) == pytest.approx(
         math.pi / tau, rel=0.15)

@@ -442,6 +442,10 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
     k_window = max(0, n_steps - int(round(win / dt)))
     rec_every = 1 if record_dt is None else max(1, int(round(record_dt / dt)))
     n_rec = n_steps // rec_every + 1 if record else 0
+    rec_bytes = 8.0 * P * (K.NREC0 + M) * n_rec
+    if rec_bytes > 2e9:
+        raise ValueError(f"record: the histories would take {rec_bytes / 1e9:.1f} GB; pass "
+                         "record=False (metrics only) or a coarser record_dt")
     L = 1 << int(math.ceil(math.log2(math.ceil(max_delay_s / dt) + 2)))  # ring, power of 2
     rec, acc, status, _ = K.simulate_batch(par, x0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD,
                                            fmax, float(dt), n_steps, k_window, rec_every,
