@@ -88,7 +88,8 @@ def open_storage(url: str) -> optuna.storages.RDBStorage:
         db = sa_url.split("///", 1)[-1]
         if db and db != ":memory:":
             Path(db).parent.mkdir(parents=True, exist_ok=True)
-        storage = optuna.storages.RDBStorage(sa_url, engine_kwargs={"connect_args": {"timeout": 60}})
+        storage = optuna.storages.RDBStorage(sa_url,
+                                             engine_kwargs={"connect_args": {"timeout": 60}})
         sqlalchemy.event.listen(storage.engine, "connect", _sqlite_pragmas)
         storage.engine.dispose()  # so that every pooled connection gets the pragmas
         return storage
@@ -237,7 +238,8 @@ class _Progress:
 Objective = Callable[[list[dict]], list[tuple[Sequence[float], Mapping[str, float] | None]]]
 
 
-def run_trials(study: optuna.Study, distributions: Mapping[str, optuna.distributions.BaseDistribution],
+def run_trials(study: optuna.Study,
+               distributions: Mapping[str, optuna.distributions.BaseDistribution],
                evaluate: Objective, *, n_trials: int | None = None, target: int | None = None,
                batch: int = 1, progress: bool = True, desc: str = "search") -> int:
     """Run trials of ``study`` in an ask/tell loop; return how many this call finished.

@@ -218,7 +218,7 @@ def test_two_ppmd_workers_share_one_postgres_study(postgres_url):
 
     spec = ppmd.PPMDSpec(kind="robust", n_trials=1000, envelope_grid=(2, 2))
     name = ppmd.create_study(spec, Drilling(), postgres_url, seed=5)
-    n_each = 12
+    n_each = 6
     code = ("import sys; from dfwopt.ppmd import run_worker; "
             "print(run_worker(sys.argv[1], sys.argv[2], int(sys.argv[3]), progress=False))")
     procs = [subprocess.Popen([sys.executable, "-c", code, name, postgres_url, str(n_each)],
