@@ -329,108 +329,13 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
     stuck0 = np.zeros(P, np.bool_)
     w_fast = np.sqrt(kc / (bha.mass + m_extra))
     for p in range(P):
-        pr = par[p]
-        pr[K.P_M] = bha.mass + m_extra[p]
-        pr[K.P_J] = bha.inertia
-        pr[K.P_KT] = bha.torsional_stiffness
-        pr[K.P_CT] = bha.torsional_damping
-        pr[K.P_W0] = bha.static_load
-        pr[K.P_WD] = w_d[p]
-        pr[K.P_SURFMEM] = 1.0 if surface == "memory" else 0.0
-        if is_pdc:
-            b = bit.with_stiffness(kc[p])
-            pr[K.P_BIT] = 0.0
-            pr[K.P_N] = b.n_blades
-            pr[K.P_WC] = b.radius * b.cutting_force_inclination * b.epsilon
-            pr[K.P_TC] = 0.5 * b.radius**2 * b.epsilon
-            pr[K.P_WF] = b.friction_wob
-            pr[K.P_TF] = 0.5 * b.radius**2 * b.wearflat_orientation * b.wearflat_length * \
-                b.contact_stress
-            pr[K.P_MU0] = b.friction_coefficient
-            pr[K.P_COUL] = 1.0 if b.friction_law == "coulomb" else 0.0
-        else:
-            rop = max(bit.rop(bha.static_load, w_d[p]), 0.0)
-            pr[K.P_BIT] = 1.0
-            pr[K.P_N] = 1.0
-            pr[K.P_WC] = kc[p]
-            pr[K.P_S0] = bit.surface_amplitude
-            pr[K.P_B] = bit.surface_lobes
-            pr[K.P_ROP] = rop
-            pr[K.P_DEPTHTQ] = math.sqrt(2 * math.pi * rop / w_d[p] / bit.radius)
-            pr[K.P_A] = bit.radius
-            pr[K.P_MU0] = bit.friction_coefficient
-        f = ppmds[p]
-        if f is not None:
-            if not isinstance(f, PPMD):
-                raise ValueError(f"ppmd[{p}]: expected PPMD or None, got {type(f).__name__}")
-            pr[K.P_HASF], pr[K.P_MF], pr[K.P_KF], pr[K.P_CF] = 1.0, f.mass, f.stiffness, f.damping
-            w_fast[p] = max(w_fast[p], math.sqrt(f.stiffness / f.mass))
-            if f.torsional_stiffness > 0 or f.torsional_damping > 0:
-                if f.inertia <= 0:
-                    raise ValueError(f"ppmd[{p}].inertia: must be > 0 with a torsional spring")
-                pr[K.P_HASFT], pr[K.P_JF] = 1.0, f.inertia
-                pr[K.P_KFT], pr[K.P_CFT] = f.torsional_stiffness, f.torsional_damping
-                w_fast[p] = max(w_fast[p], math.sqrt(f.torsional_stiffness * (1 / f.inertia +
-                                                                             1 / bha.inertia)))
-            else:
-                pr[K.P_J] += f.inertia
-        a = shocks[p]
-        if a is not None:
-            if not isinstance(a, ShockAbsorber):
-                raise ValueError(f"shock_absorber[{p}]: expected ShockAbsorber or None")
-            pr[K.P_HASA], pr[K.P_MA], pr[K.P_KA], pr[K.P_CA] = 1.0, a.mass, a.stiffness, a.damping
-            w_fast[p] = max(w_fast[p], math.sqrt((a.stiffness + kc[p]) / a.mass),
-                            0.25 * a.damping / a.mass)
+        w_fast[p] = max(w_fast[p], _fill_parameters(
+            par[p], bha, bit, kc[p], w_d[p], m_extra[p], surface, ppmds[p], shocks[p], lat, p))
         if M:
             w_fast[p] = max(w_fast[p], float(np.max(np.sqrt(pm_k[p] / pm_m[p]))),
                             0.25 * float(np.max(pm_c[p] / pm_m[p])))
-        if lat is not None:
-            pr[K.P_HASL] = 1.0
-            pr[K.P_KL], pr[K.P_CL] = lat.stiffness, lat.damping
-            pr[K.P_E0], pr[K.P_RCL] = lat.eccentricity, lat.clearance
-            pr[K.P_KB], pr[K.P_MUW] = lat.contact_stiffness, lat.wall_friction
-            pr[K.P_SINA], pr[K.P_VREG] = math.sin(lat.wob_inclination), lat.whirl_regularisation
-            w_fast[p] = max(w_fast[p], math.sqrt((lat.contact_stiffness + lat.stiffness) /
-                                                 pr[K.P_M]))
-        # initial state
-        s = x0[p]
-        if inits[p] == "steady":
-            ss = steady_state(bha, bit, w_d[p], kc[p])
-            v0 = ss["rop_m_per_s"]
-            pr[K.P_TH0] = (bha.torsional_damping * w_d[p] + ss["tob_n_m"]) / \
-                bha.torsional_stiffness
-            s[K.S_W] = w_d[p]
-            s[K.S_V] = v0 + pert[p]
-            s[K.S_VF] = s[K.S_VA] = v0
-            s[K.S_WF] = w_d[p]  # a torsional PPMD ring spins with the collar
-            xb0 = 0.0
-            if a is not None:
-                s[K.S_XA] = -bha.static_load / a.stiffness if a.stiffness > 0 else 0.0
-                xb0 = s[K.S_XA]
-            if not is_pdc:
-                s[K.S_X] = bha.static_load / kc[p]
-                if a is not None:
-                    s[K.S_X] -= s[K.S_XA]
-                    s[K.S_XA] = bha.static_load / kc[p]
-                    xb0 = s[K.S_XA]
-                else:
-                    xb0 = s[K.S_X]
-            s[K.S_XF] = s[K.S_X]
-            for j in range(M):
-                s[K.NS0 + 2 * j] = s[K.S_X]
-                s[K.NS0 + 2 * j + 1] = v0
-            hist0[p] = (xb0, v0, 0.0, w_d[p])
-        else:  # start-up: at rest on a flat bottom, top drive ramped from rest
-            pr[K.P_RAMP] = ramp_s
-            stuck0[p] = True
-            if a is not None and a.stiffness > 0:
-                s[K.S_X] = bha.static_load / a.stiffness  # absorber preloaded by W_0 ...
-            s[K.S_XF] = s[K.S_X]
-            for j in range(M):
-                s[K.NS0 + 2 * j] = s[K.S_X]
-            # ... the bit just touching a flat bottom at x_b = 0: any earlier blade pass
-            # (older angle) saw the same surface.
-            hist0[p] = (0.0, 0.0, 0.0, w_d[p])
+        hist0[p], stuck0[p] = _initial_state(x0[p], par[p], bha, bit, kc[p], w_d[p], pert[p],
+                                             shocks[p], M, inits[p], ramp_s)
     if dt is None:
         dt = default_step(float(np.max(w_fast)))
     if not (dt > 0 and math.isfinite(dt)):
@@ -472,3 +377,100 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
                      proof_mass_displacement=pmd, diverged=diverged, status=status,
                      metrics=metrics, dt=float(dt), speed_rad_s=w_d,
                      formation_stiffness_n_per_m=kc, initial=tuple(inits))
+
+
+def _fill_parameters(pr, bha, bit, k_c, w_d, m_extra, surface, ppmd, absorber, lat, p):
+    """Write run ``p``'s parameters into ``pr`` (kernel layout); return its fastest natural
+    frequency [rad/s] for the step choice."""
+    pr[K.P_M] = bha.mass + m_extra
+    pr[K.P_J] = bha.inertia
+    pr[K.P_KT] = bha.torsional_stiffness
+    pr[K.P_CT] = bha.torsional_damping
+    pr[K.P_W0] = bha.static_load
+    pr[K.P_WD] = w_d
+    pr[K.P_SURFMEM] = 1.0 if surface == "memory" else 0.0
+    w_fast = math.sqrt(k_c / pr[K.P_M])
+    if isinstance(bit, PDCBit):  # (3.13-3.19), eps scaled to the run's k_c
+        b = bit.with_stiffness(k_c)
+        pr[K.P_BIT] = 0.0
+        pr[K.P_N] = b.n_blades
+        pr[K.P_WC] = b.radius * b.cutting_force_inclination * b.epsilon
+        pr[K.P_TC] = 0.5 * b.radius**2 * b.epsilon
+        pr[K.P_WF] = b.friction_wob
+        pr[K.P_TF] = 0.5 * b.radius**2 * b.wearflat_orientation * b.wearflat_length * \
+            b.contact_stress
+        pr[K.P_MU0] = b.friction_coefficient
+        pr[K.P_COUL] = 1.0 if b.friction_law == "coulomb" else 0.0
+    else:  # roller cone (3.23-3.27)
+        rop = max(bit.rop(bha.static_load, w_d), 0.0)
+        pr[K.P_BIT] = 1.0
+        pr[K.P_N] = 1.0
+        pr[K.P_WC] = k_c
+        pr[K.P_S0] = bit.surface_amplitude
+        pr[K.P_B] = bit.surface_lobes
+        pr[K.P_ROP] = rop
+        pr[K.P_DEPTHTQ] = math.sqrt(2 * math.pi * rop / w_d / bit.radius)
+        pr[K.P_A] = bit.radius
+        pr[K.P_MU0] = bit.friction_coefficient
+    if ppmd is not None:  # (3.29-3.32)
+        if not isinstance(ppmd, PPMD):
+            raise ValueError(f"ppmd[{p}]: expected PPMD or None, got {type(ppmd).__name__}")
+        pr[K.P_HASF], pr[K.P_MF] = 1.0, ppmd.mass
+        pr[K.P_KF], pr[K.P_CF] = ppmd.stiffness, ppmd.damping
+        w_fast = max(w_fast, math.sqrt(ppmd.stiffness / ppmd.mass))
+        if ppmd.torsional_stiffness > 0 or ppmd.torsional_damping > 0:
+            if ppmd.inertia <= 0:
+                raise ValueError(f"ppmd[{p}].inertia: must be > 0 with a torsional spring")
+            pr[K.P_HASFT], pr[K.P_JF] = 1.0, ppmd.inertia
+            pr[K.P_KFT], pr[K.P_CFT] = ppmd.torsional_stiffness, ppmd.torsional_damping
+            w_fast = max(w_fast, math.sqrt(ppmd.torsional_stiffness *
+                                           (1 / ppmd.inertia + 1 / bha.inertia)))
+        else:
+            pr[K.P_J] += ppmd.inertia
+    if absorber is not None:  # (5.1)
+        if not isinstance(absorber, ShockAbsorber):
+            raise ValueError(f"shock_absorber[{p}]: expected ShockAbsorber or None")
+        pr[K.P_HASA], pr[K.P_MA] = 1.0, absorber.mass
+        pr[K.P_KA], pr[K.P_CA] = absorber.stiffness, absorber.damping
+        w_fast = max(w_fast, math.sqrt((absorber.stiffness + k_c) / absorber.mass),
+                     0.25 * absorber.damping / absorber.mass)
+    if lat is not None:  # (3.4-3.9, 3.28)
+        pr[K.P_HASL] = 1.0
+        pr[K.P_KL], pr[K.P_CL] = lat.stiffness, lat.damping
+        pr[K.P_E0], pr[K.P_RCL] = lat.eccentricity, lat.clearance
+        pr[K.P_KB], pr[K.P_MUW] = lat.contact_stiffness, lat.wall_friction
+        pr[K.P_SINA], pr[K.P_VREG] = math.sin(lat.wob_inclination), lat.whirl_regularisation
+        w_fast = max(w_fast, math.sqrt((lat.contact_stiffness + lat.stiffness) / pr[K.P_M]))
+    return w_fast
+
+
+def _initial_state(s, pr, bha, bit, k_c, w_d, perturbation, absorber, M, initial, ramp_s):
+    """Fill the initial state ``s`` of one run; return (history row, starts stuck).
+
+    The bit starts at x_b = 0 (PDC) or at its static penetration W_0/k_c below the surface
+    (roller cone, ``steady`` only); with a shock absorber the collar sits W_0/k_abs below the
+    bit sub (the absorber carries W_0); PPMD and proof masses start with the collar."""
+    pdc = isinstance(bit, PDCBit)
+    steady = initial == "steady"
+    xb0 = 0.0 if (pdc or not steady) else bha.static_load / k_c
+    s[K.S_X] = xb0
+    if absorber is not None:
+        s[K.S_XA] = xb0
+        if absorber.stiffness > 0:
+            s[K.S_X] = xb0 + bha.static_load / absorber.stiffness
+    s[K.S_XF] = s[K.S_X]
+    for j in range(M):
+        s[K.NS0 + 2 * j] = s[K.S_X]
+    if not steady:  # start-up: at rest on a flat bottom, top drive ramped from rest; any
+        pr[K.P_RAMP] = ramp_s  # earlier blade pass (older angle) saw the same flat surface
+        return (0.0, 0.0, 0.0, w_d), True
+    ss = steady_state(bha, bit, w_d, k_c)
+    v0 = ss["rop_m_per_s"]
+    pr[K.P_TH0] = ss["drive_lag_rad"]
+    s[K.S_W] = w_d
+    s[K.S_WF] = w_d  # a torsional PPMD ring spins with the collar
+    s[K.S_V] = v0 + perturbation
+    s[K.S_VF] = s[K.S_VA] = v0
+    for j in range(M):
+        s[K.NS0 + 2 * j + 1] = v0
+    return (xb0, v0, 0.0, w_d), False
