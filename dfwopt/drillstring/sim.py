@@ -198,7 +198,8 @@ def _mu(w, mu0, coulomb):
     return mu0 * (math.tanh(w) + 2 * w / (1 + w * w) + 0.01 * w)
 
 
-def default_step(natural_frequency_max: float, dt_max: float = 2e-3, h_omega: float = 0.25) -> float:
+def default_step(natural_frequency_max: float, dt_max: float = 2e-3,
+                 h_omega: float = 0.25) -> float:
     """Step [s]: ``min(dt_max, h_omega / w_max)``. RK4 is stable to h w = 2.8 and its phase
     error per period is below 1e-4 at h w = 0.25; the 2 ms cap keeps the blade delay
     (>= 2 pi/(n w)) many steps long and resolves bit-bounce contact events to a few percent
