@@ -45,14 +45,15 @@ import numpy as np
 import scipy.linalg
 
 from ..errors import InfeasibleError, Violation
-from .loop import AXIAL, RADIAL, axis_params, closed_loop, equivalent_damping, \
+from .loop import AXES, AXIAL, RADIAL, axis_params, closed_loop, equivalent_damping, \
     equivalent_stiffness
 
 #: Frequencies of the sensitivity constraint [rad/s]: 1 Hz - 5 kHz.
 SENSITIVITY_OMEGA = 2 * np.pi * np.logspace(0.0, np.log10(5000.0), 160)
 
 __all__ = ["GainDesign", "Disturbance", "design_disturbances", "dominant_component", "select_gains",
-           "smoothed_abscissa", "smoothed_sensitivity_peak", "noise_rms", "subsystem_affine", "AffineLoop"]
+           "smoothed_abscissa", "smoothed_sensitivity_peak", "noise_rms", "subsystem_affine",
+           "AffineLoop"]
 
 
 # --------------------------------------------------------------------------- numpy models
@@ -329,8 +330,9 @@ def subsystem_affine(spec, rotor, part, radial_gains=None, axial_gains=None,
 class GainDesign:
     """Result of :func:`select_gains` (SI).
 
-    ``constraints[name] = {"value", "limit", "unit", "binding", "multiplier"}`` at the
-    solution; ``binding`` when within 1e-3 (relative) of its limit.
+    ``constraints[name] = {"value", "limit", "unit", "sense", "binding", "multiplier"}`` at
+    the solution; ``binding`` when within 1e-3 (relative) of its limit; ``multiplier`` is
+    IPOPT's (scaled) Lagrange multiplier. ``gain_range_*`` entries are the search box.
     """
 
     radial_gp: float
@@ -352,6 +354,136 @@ class GainDesign:
                 "solve_time_s": self.solve_time_s, "constraints": self.constraints}
 
 
+@dataclass(frozen=True)
+class _Constraint:
+    """``expr sense limit``, imposed as ``(expr - limit) / scale <= 0`` (or its mirror)."""
+
+    expr: object
+    limit: float
+    unit: str
+    scale: float
+    sense: str = "<="
+
+    def g(self):
+        d = (self.expr - self.limit) / self.scale
+        return d if self.sense == "<=" else -d
+
+    def excess(self, value: float) -> float:
+        return value - self.limit if self.sense == "<=" else self.limit - value
+
+
+def _harmonic_amplitudes(ps, aff: AffineLoop, gref, part, dists):
+    """Sum over the design disturbances of the complex amplitudes' magnitudes of ``i``,
+    ``v_pa`` and ``y_rel`` per axis, as CasADi expressions of the scaled gains ``ps``:
+    ``(j w I - A(ps)) X = B a`` solved symbolically in balanced coordinates."""
+    axes = list(part)
+    dirs = [aff.dA[0] * gref[0], aff.dA[1] * gref[1]]
+    _, (sc, _) = scipy.linalg.matrix_balance(aff.A0 + dirs[0] + dirs[1], permute=False,
+                                              separate=True)
+    Sinv, S = np.diag(1.0 / sc), np.diag(sc)
+    Ab = ca.DM(Sinv @ aff.A0 @ S) + ps[0] * ca.DM(Sinv @ dirs[0] @ S) \
+        + ps[1] * ca.DM(Sinv @ dirs[1] @ S)
+    n = aff.A0.shape[0]
+    amp = {out: {ax: 0 for ax in axes} for out in ("i", "v_pa", "y_rel")}
+    for dist in dists:
+        if tuple(dist.part) != tuple(part):
+            continue
+        b = Sinv @ (aff.B[dist.inp] @ dist.amplitude)
+        M = ca.vertcat(ca.horzcat(-Ab, -dist.omega * ca.DM.eye(n)),
+                       ca.horzcat(dist.omega * ca.DM.eye(n), -Ab))
+        X = ca.solve(M, ca.DM(np.concatenate([b.real, b.imag])))
+        for out in amp:
+            Cb = ca.DM(aff.C0[out][axes] @ S) \
+                + ps[0] * ca.DM(aff.dC[out][0][axes] @ S * gref[0]) \
+                + ps[1] * ca.DM(aff.dC[out][1][axes] @ S * gref[1])
+            Dd = aff.loop.d(out, dist.inp)[axes] @ dist.amplitude
+            yr = ca.mtimes(Cb, X[:n]) + ca.DM(Dd.real)
+            yi = ca.mtimes(Cb, X[n:]) + ca.DM(Dd.imag)
+            for a_i, ax in enumerate(axes):
+                amp[out][ax] = amp[out][ax] + ca.sqrt(yr[a_i]**2 + yi[a_i]**2 + 1e-30)
+    return amp
+
+
+def _subsystem_constraints(spec, rotor, which: str, ps, gref, dists, smoothing, keep):
+    """The labelled constraints of one subsystem (module docstring) in the scaled gains."""
+    part = RADIAL if which == "radial" else AXIAL
+    aff = subsystem_affine(spec, rotor, part)
+    dirs = [aff.dA[0] * gref[0], aff.dA[1] * gref[1]]
+
+    def amat(x):
+        return aff.A0 + x[0] * dirs[0] + x[1] * dirs[1]
+
+    def cdirs(out, ax):
+        return [aff.dC[out][j][ax] * gref[j] for j in (0, 1)]
+
+    def callback(name, fun):
+        cb = _ScalarCallback(name, fun, 2)
+        keep.append(cb)  # CasADi keeps no reference to Python callbacks
+        return cb(ps)
+
+    alpha = spec.decay_rate
+    cons = {f"decay_rate_{which}": _Constraint(
+        -callback(f"abscissa_{which}", lambda x: smoothed_abscissa(amat(x), dirs, smoothing)),
+        alpha, "1/s", alpha, ">=")}
+    if which == "radial" and spec.robust_gain_factor > 1.0:
+        fac = spec.robust_gain_factor
+
+        def robust(x):
+            v, g = smoothed_abscissa(amat(fac * x), dirs, smoothing)
+            return v, fac * g
+
+        cons[f"decay_rate_radial_gains_x{fac:g}"] = _Constraint(
+            -callback("abscissa_radial_robust", robust), 0.0, "1/s", alpha, ">=")
+    amp = _harmonic_amplitudes(ps, aff, gref, part, dists)
+    # sensor noise: white at the sensor inputs, PSD such that each sensor output has RMS sigma
+    Bn = aff.B["n"][:, list(part)]
+    noise_w = 2.0 * spec.sensor_time_constant * spec.sensor_noise**2
+    for ax in part:
+        name = AXES[ax]
+        cons[f"current_{name}"] = _Constraint(amp["i"][ax], spec.current_limit, "A",
+                                              spec.current_limit)
+        volt = amp["v_pa"][ax]
+        if spec.sensor_noise > 0:
+            def noise3(x, ax=ax):
+                sd, g = noise_rms(amat(x), dirs, Bn, aff.C("v_pa", x * gref)[ax],
+                                  cdirs("v_pa", ax), noise_w)
+                return (3.0 * sd, 3.0 * g) if math.isfinite(sd) else (1e6, np.zeros(2))
+
+            volt = volt + callback(f"noise_voltage_{name}", noise3)
+        cons[f"voltage_{name}"] = _Constraint(volt, spec.voltage_limit, "V",
+                                              spec.voltage_limit)
+        cons[f"displacement_{name}"] = _Constraint(amp["y_rel"][ax], spec.catcher_clearance,
+                                                   "m", spec.catcher_clearance)
+        if spec.max_sensitivity is not None and ax in (0, 2, 4):  # y axes alike by symmetry
+            def sens(x, ax=ax):
+                return smoothed_sensitivity_peak(
+                    amat(x), dirs, aff.C("v_c", x * gref)[ax], cdirs("v_c", ax),
+                    aff.B["d"][:, ax], spec.amplifier_forward_gain, SENSITIVITY_OMEGA)
+
+            cons[f"sensitivity_{name}"] = _Constraint(callback(f"sensitivity_{name}", sens),
+                                                      spec.max_sensitivity, "1",
+                                                      spec.max_sensitivity)
+    return cons
+
+
+def _objective(spec, p, ref, cons):
+    """``max_stiffness``: -(mean of K/K_ref, C/C_ref over both subsystems) (5.2, 5.3);
+    ``min_displacement``: summed displacement amplitudes, 1 at Table 5.7's gains."""
+    if spec.objective == "max_stiffness":
+        terms = []
+        for k in ("radial", "axial"):
+            ax = getattr(spec, k)
+            args = (ax.current_stiffness, spec.amplifier_overall_gain, spec.sensor_gain)
+            g = p[k] * ca.DM(np.array(ref[k]))
+            terms.append(equivalent_stiffness(g[0], *args, ax.position_stiffness)
+                         / equivalent_stiffness(ref[k][0], *args, ax.position_stiffness))
+            terms.append(equivalent_damping(g[1], *args) / equivalent_damping(ref[k][1], *args))
+        return -sum(terms) / len(terms)
+    disp = sum(c.expr for n_, c in cons.items() if n_.startswith("displacement_"))
+    at_ref = ca.Function("disp", [p["radial"], p["axial"]], [disp])
+    return disp / float(at_ref(np.ones(2), np.ones(2)))
+
+
 def select_gains(spec, rotor, *, motion=None, smoothing: float = 2.0,
                  max_iter: int = 200) -> GainDesign:
     """Solve the gain NLP (module docstring) for ``spec`` (an ``AMBSpec``) and ``rotor``.
@@ -367,185 +499,67 @@ def select_gains(spec, rotor, *, motion=None, smoothing: float = 2.0,
         (at IPOPT's last iterate).
     """
     t0 = time.perf_counter()
-    alpha = spec.decay_rate
     ref = {"radial": (spec.radial.proportional_gain, spec.radial.derivative_gain),
            "axial": (spec.axial.proportional_gain, spec.axial.derivative_gain)}
-    parts = {"radial": RADIAL, "axial": AXIAL}
     dists = design_disturbances(spec, rotor, motion)
     opti = ca.Opti()
-    p = {k: opti.variable(2) for k in parts}  # gains / reference gains
-    for k in parts:
+    p = {k: opti.variable(2) for k in ref}  # [G_p, G_d] / Table 5.7's
+    keep: list = []
+    cons: dict[str, _Constraint] = {}
+    for k in ref:
         opti.set_initial(p[k], [1.0, 1.0])
         opti.subject_to(opti.bounded(1.0 / spec.gain_range, p[k], spec.gain_range))
-    cons: dict[str, tuple] = {}  # name -> (expression, limit, unit, scale)
-    keep = []
-    noise_w = None
-    for k, part in parts.items():
-        aff = subsystem_affine(spec, rotor, part)
-        gref = np.array(ref[k])
-        # everything below in the scaled variables ps = gains / reference gains
-        A0 = aff.A0
-        dirs = [aff.dA[0] * gref[0], aff.dA[1] * gref[1]]
-
-        def amat(ps, A0=A0, dirs=dirs):
-            return A0 + ps[0] * dirs[0] + ps[1] * dirs[1]
-
-        def cmat(out, ps, aff=aff, gref=gref):
-            return aff.C(out, ps * gref)
-
-        def decay_fun(ps, amat=amat, dirs=dirs):
-            return smoothed_abscissa(amat(ps), dirs, smoothing)
-
-        cb = _ScalarCallback(f"abscissa_{k}", decay_fun, 2)
-        keep.append(cb)
-        cons[f"decay_rate_{k}"] = (cb(p[k]), -alpha, "1/s", alpha)
-        if k == "radial" and spec.robust_gain_factor > 1.0:
-            fac = spec.robust_gain_factor
-
-            def robust_fun(ps, amat=amat, dirs=dirs, fac=fac):
-                v, g = smoothed_abscissa(amat(fac * ps), dirs, smoothing)
-                return v, fac * g
-
-            cbr = _ScalarCallback("abscissa_radial_robust", robust_fun, 2)
-            keep.append(cbr)
-            cons["robust_stability_radial"] = (cbr(p[k]), 0.0, "1/s", alpha)
-        # noise: white at the sensor inputs, PSD so that each sensor output has RMS sigma
-        axes = list(part)
-        Bn = aff.B["n"][:, axes]
-        noise_w = 2.0 * spec.sensor_time_constant * spec.sensor_noise**2
-        # frequency responses: balanced coordinates for the symbolic solves
-        _, (sc, _) = scipy.linalg.matrix_balance(amat(np.ones(2)), permute=False,
-                                                  separate=True)
-        Sinv, S = np.diag(1.0 / sc), np.diag(sc)
-        Ab = ca.DM(Sinv @ A0 @ S) + p[k][0] * ca.DM(Sinv @ dirs[0] @ S) \
-            + p[k][1] * ca.DM(Sinv @ dirs[1] @ S)
-        n = A0.shape[0]
-        amp = {"i": {}, "v_pa": {}, "y_rel": {}}
-        for dist in dists:
-            if tuple(dist.part) != tuple(part):
-                continue
-            bvec = Sinv @ (aff.B[dist.inp] @ dist.amplitude)
-            M = ca.vertcat(ca.horzcat(-Ab, -dist.omega * ca.DM.eye(n)),
-                           ca.horzcat(dist.omega * ca.DM.eye(n), -Ab))
-            X = ca.solve(M, ca.DM(np.concatenate([bvec.real, bvec.imag])))
-            Xr, Xi = X[:n], X[n:]
-            for out in amp:
-                C0b = aff.C0[out][axes] @ S
-                C1b, C2b = (aff.dC[out][j][axes] @ S * gref[j] for j in (0, 1))
-                Cb = ca.DM(C0b) + p[k][0] * ca.DM(C1b) + p[k][1] * ca.DM(C2b)
-                Dd = aff.loop.d(out, dist.inp)[axes] @ dist.amplitude
-                yr = ca.mtimes(Cb, Xr) + ca.DM(Dd.real)
-                yi = ca.mtimes(Cb, Xi) + ca.DM(Dd.imag)
-                for a_i, ax in enumerate(axes):
-                    mag = ca.sqrt(yr[a_i]**2 + yi[a_i]**2 + 1e-30)
-                    amp[out][ax] = amp[out].get(ax, 0) + mag
-        from .loop import AXES
-        for a_i, ax in enumerate(axes):
-            cons[f"current_{AXES[ax]}"] = (amp["i"][ax], spec.current_limit, "A",
-                                           spec.current_limit)
-            vexpr = amp["v_pa"][ax]
-            if spec.sensor_noise > 0:
-                def nvar(ps, amat=amat, dirs=dirs, Bn=Bn, cmat=cmat, ax=ax, aff=aff,
-                         gref=gref):
-                    sd, g = noise_rms(amat(ps), dirs, Bn, cmat("v_pa", ps)[ax],
-                                      [aff.dC["v_pa"][j][ax] * gref[j] for j in (0, 1)],
-                                      noise_w)
-                    if not math.isfinite(sd):
-                        return 1e6, np.zeros(2)
-                    return 3.0 * sd, 3.0 * g
-
-                cbn = _ScalarCallback(f"noise_voltage_{AXES[ax]}", nvar, 2)
-                keep.append(cbn)
-                vexpr = vexpr + cbn(p[k])
-            cons[f"voltage_{AXES[ax]}"] = (vexpr, spec.voltage_limit, "V", spec.voltage_limit)
-            if spec.max_sensitivity is not None and ax in (0, 2, 4):  # xA, xB: y by symmetry
-                bd = aff.B["d"][:, ax]
-
-                def sens(ps, amat=amat, dirs=dirs, cmat=cmat, ax=ax, aff=aff, gref=gref,
-                         bd=bd):
-                    return smoothed_sensitivity_peak(
-                        amat(ps), dirs, cmat("v_c", ps)[ax],
-                        [aff.dC["v_c"][j][ax] * gref[j] for j in (0, 1)], bd,
-                        spec.amplifier_forward_gain, SENSITIVITY_OMEGA)
-
-                cbs = _ScalarCallback(f"sensitivity_{AXES[ax]}", sens, 2)
-                keep.append(cbs)
-                cons[f"sensitivity_{AXES[ax]}"] = (cbs(p[k]), spec.max_sensitivity, "1",
-                                                   spec.max_sensitivity)
-            cons[f"displacement_{AXES[ax]}"] = (amp["y_rel"][ax], spec.catcher_clearance, "m",
-                                                spec.catcher_clearance)
-    for name, (expr, lim, unit, scale) in cons.items():
-        opti.subject_to((expr - lim) / scale <= 0)
-    # objective
-    ks = spec.sensor_gain * spec.amplifier_overall_gain
-
-    def kc(k):
-        ax = getattr(spec, k)
-        g = p[k] * ca.DM(np.array(ref[k]))
-        K = equivalent_stiffness(g[0], ax.current_stiffness, spec.amplifier_overall_gain,
-                                 spec.sensor_gain, ax.position_stiffness)
-        C = g[1] * ax.current_stiffness * ks
-        K0 = equivalent_stiffness(ref[k][0], ax.current_stiffness,
-                                  spec.amplifier_overall_gain, spec.sensor_gain,
-                                  ax.position_stiffness)
-        C0 = equivalent_damping(ref[k][1], ax.current_stiffness, spec.amplifier_overall_gain,
-                                spec.sensor_gain)
-        return K / K0, C / C0
-
-    if spec.objective == "max_stiffness":
-        kr, cr = kc("radial")
-        ka, caa = kc("axial")
-        obj = -(kr + cr + ka + caa) / 4.0
-    else:
-        disp = sum(e for n_, (e, *_r) in cons.items() if n_.startswith("displacement_"))
-        at_ref = ca.Function("disp", [p["radial"], p["axial"]], [disp])
-        obj = disp / float(at_ref(np.ones(2), np.ones(2)))  # 1 at Table 5.7's gains
+        cons.update(_subsystem_constraints(spec, rotor, k, p[k], np.array(ref[k]), dists,
+                                           smoothing, keep))
+    handles = {}
+    for name, c in cons.items():
+        handles[name] = c.g() <= 0
+        opti.subject_to(handles[name])
+    obj = _objective(spec, p, ref, cons)
     opti.minimize(obj)
     opti.solver("ipopt", {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
                           "ipopt.hessian_approximation": "limited-memory",
                           "ipopt.max_iter": max_iter, "ipopt.tol": 1e-8,
-                          "ipopt.constr_viol_tol": 1e-8})
+                          "ipopt.constr_viol_tol": 1e-8, "ipopt.acceptable_tol": 1e-5,
+                          "ipopt.acceptable_iter": 5})
     try:
         sol = opti.solve()
         ok, val, stats = True, sol.value, sol.stats()
     except RuntimeError:
         ok, val, stats = False, opti.debug.value, opti.stats()
     status = str(stats.get("return_status", "unknown"))
-    values = {name: float(val(expr)) for name, (expr, *_r) in cons.items()}
-    viol = []
-    for name, (expr, lim, unit, scale) in cons.items():
-        excess = values[name] - lim
-        if excess > 1e-6 * abs(scale):
-            viol.append(Violation(name, excess, unit, f"value {values[name]:.4g} {unit}, "
-                                                    f"limit {lim:.4g} {unit}"))
+    values = {name: float(val(c.expr)) for name, c in cons.items()}
+    viol = [Violation(name, c.excess(values[name]), c.unit,
+                      f"value {values[name]:.4g} {c.unit}, limit {c.sense} {c.limit:.4g} "
+                      f"{c.unit}")
+            for name, c in cons.items() if c.excess(values[name]) > 1e-6 * abs(c.scale)]
     if not ok and not viol and status == "Maximum_Iterations_Exceeded":
         ok = True  # a feasible last iterate: usable (it is certified and verified downstream)
         status = "feasible_at_max_iter"
+    gains = {k: np.asarray(val(p[k])).ravel() * np.array(ref[k]) for k in ref}
     if not ok:
-        gvals = {k: np.asarray(val(p[k])).ravel() * np.array(ref[k]) for k in parts}
         if not viol:
             viol.append(Violation("ipopt", 0.0, "", f"IPOPT {status} without a measured "
                                   "violation at its last iterate"))
         raise InfeasibleError("amb", viol, f"IPOPT: {status}; last gains radial "
-                              f"{gvals['radial'].round(5).tolist()}, axial "
-                              f"{gvals['axial'].round(5).tolist()}")
-    g = {k: np.asarray(val(p[k])).ravel() * np.array(ref[k]) for k in parts}
+                              f"{gains['radial'].round(5).tolist()}, axial "
+                              f"{gains['axial'].round(5).tolist()}")
     table = {}
-    for name, (expr, lim, unit, scale) in cons.items():
+    for name, c in cons.items():
         v = values[name]
-        table[name] = {"value": v, "limit": lim, "unit": unit,
-                       "binding": bool(abs(v - lim) <= 1e-3 * abs(scale))}
-    for k in parts:  # the search box: gains within [ref / range, ref * range]
+        table[name] = {"value": v, "limit": c.limit, "unit": c.unit, "sense": c.sense,
+                       "binding": bool(abs(v - c.limit) <= 1e-3 * abs(c.scale)),
+                       "multiplier": float(val(opti.dual(handles[name])))}
+    for k in ref:  # the search box: gains within [ref / range, ref * range]
         ratio = np.asarray(val(p[k])).ravel()
         for i, nm in enumerate(("gp", "gd")):
             hi = ratio[i] > 1.0
+            lim = spec.gain_range if hi else 1.0 / spec.gain_range
             table[f"gain_range_{k}_{nm}"] = {
-                "value": float(ratio[i]), "limit": spec.gain_range if hi else
-                1.0 / spec.gain_range, "unit": "1", "sense": "<=" if hi else ">=",
-                "binding": bool(abs(ratio[i] - (spec.gain_range if hi else
-                                                1.0 / spec.gain_range)) <= 1e-4 * ratio[i])}
-    return GainDesign(radial_gp=float(g["radial"][0]), radial_gd=float(g["radial"][1]),
-                      axial_gp=float(g["axial"][0]), axial_gd=float(g["axial"][1]),
+                "value": float(ratio[i]), "limit": lim, "unit": "1", "sense": "<=" if hi
+                else ">=", "binding": bool(abs(ratio[i] - lim) <= 1e-4 * ratio[i])}
+    return GainDesign(radial_gp=float(gains["radial"][0]), radial_gd=float(gains["radial"][1]),
+                      axial_gp=float(gains["axial"][0]), axial_gd=float(gains["axial"][1]),
                       objective=spec.objective, objective_value=float(val(obj)), status=status,
                       iterations=int(stats.get("iter_count", -1)),
                       solve_time_s=time.perf_counter() - t0, constraints=table)
