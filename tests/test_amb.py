@@ -356,3 +356,27 @@ def test_gain_region_study_writes_csv_and_png(tmp_path):
     assert (tmp_path / "gain_region_axial.png").exists()
     assert out["radial"]["table_5_7_decay_rate_per_s"] > 20
     assert 0 < out["axial"]["stable_fraction"] < 1
+
+
+@pytest.mark.slow
+def test_levitation_study_reproduces_the_seed_scenarios(tmp_path):
+    """Table 5.7 gains keep every relative orbit inside 0.35 mm (Figs 5.50-5.65); doubled
+    radial gains shrink the orbit (Figs 5.64, 5.65)."""
+    from dfwopt.studies import levitation
+    out = levitation.run(tmp_path, {"duration_s": 1.0}, quick=False)
+    sc = out["scenarios"]
+    assert all(m["inside_clearance"] for m in sc.values())
+    assert sc["doubled_radial_gains"]["peak_relative_displacement_a_m"] < \
+        0.5 * sc["cross_coupled"]["peak_relative_displacement_a_m"]
+    assert (tmp_path / "nominal_relative_orbits.png").exists()
+    assert (tmp_path / "levitation_metrics.csv").read_text().count("\n") == 5
+
+
+@pytest.mark.slow
+def test_stage_default_mode_with_certificate_of_every_subsystem():
+    from dfwopt.amb.stage import run_amb_stage
+    res = run_amb_stage(SPEC, ROTOR)
+    assert res.accepted == "nlp"
+    assert res.certificate["radial"]["passed"] and res.certificate["axial"]["passed"]
+    assert res.sensitivity["iso_14839_zone_radial"] in ("A", "B")
+    assert res.verification["simulated_time_s"] == SPEC.duration
