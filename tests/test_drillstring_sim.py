@@ -406,3 +406,21 @@ def test_verification_of_proof_mass_candidates_in_one_batch():
     assert v1.stage == "apmd"
     with pytest.raises(ValueError, match="candidates"):
         verify_candidates(BHA0, PDC, [one, f], ops, th)
+
+
+# ---------------------------------------------------------------- properties
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=12, deadline=None)
+@given(k_c=st.floats(60e6, 160e6), margin=st.floats(1.15, 1.6))
+def test_above_the_linear_onset_a_small_kick_decays_and_the_rop_is_the_closed_form(k_c, margin):
+    w = rpm_to_rad_s(margin * linear_onset_rpm(k_c))
+    r = simulate(BHA0, PDC, [w], formation_stiffness=[k_c], perturbation_m_per_s=5e-4,
+                 t_end=12.0, record=False)
+    m = r.metrics
+    assert m.axial_velocity_amplitude_mm_per_s[0] < 0.5 * 0.5  # below half the kick
+    assert m.amplitude_growth[0] <= 1.0
+    d = steady_state(BHA0, PDC, w, k_c)["depth_of_cut_m"]
+    assert m.mean_rop_m_per_s[0] == pytest.approx(d * w / (2 * math.pi), rel=1e-3)
