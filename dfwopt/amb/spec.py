@@ -85,9 +85,10 @@ class AMBSpec:
                                    doc="BHA axial vibration amplitude (roller-cone s_0)")
     bha_axial_frequency: float | None = q("rad/s", None,
                                           doc="dominant axial frequency; default b w_d")
-    cross_coupled_stiffness: float = q("N/m", 1.0e5, ge=0.0,
+    cross_coupled_stiffness: float = q("N/m", 2.0e6, ge=0.0,
                                        doc="destabilising k_xy per radial bearing "
-                                           "(scenario cross_coupled)")
+                                           "(scenario cross_coupled); 2e6 N/m takes the "
+                                           "Table 5.7 loop from 26 to 9 1/s (2.5e6: onset)")
     sensor_noise: float = q("V", 5e-3, ge=0.0, doc="sensor noise (RMS) in scenario sensor_noise")
     # gain synthesis (CasADi NLP)
     objective: Literal["max_stiffness", "min_displacement"] = opt(
