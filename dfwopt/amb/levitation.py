@@ -25,7 +25,7 @@ import numba
 import numpy as np
 import scipy.linalg
 
-from .loop import AXES, ClosedLoop, closed_loop
+from .loop import ClosedLoop, closed_loop
 from .rotor import FlywheelRotor
 
 __all__ = ["BHAMotion", "harmonic_bha_motion", "LevitationRun", "discretise", "simulate"]
@@ -281,7 +281,8 @@ def _march(Phi, G0, G1, Gn, Gd, x0, W, noise, Cvpa, Dvpa_n, Cy, icur, v_sat, i_s
     return rec, done, diverged, peak_rel, peak_orbit, peak_i, peak_vpa, peak_vdem, sat_steps
 
 
-#: Recorded signals, 5 axes each (order of :data:`dfwopt.amb.loop.AXES`).
+#: Recorded signals, 5 axes each, in the order of :data:`dfwopt.amb.loop.AXES`
+#: (xA, yA, xB, yB, z), as every ``(., 5)`` array of this module.
 RECORDED = ("y_rel", "y_abs", "u", "v_c", "i", "v_pa", "force")
 
 
@@ -434,5 +435,3 @@ def _record_maps(loop: ClosedLoop):
     return (np.ascontiguousarray(np.vstack(rows_c)), np.ascontiguousarray(np.vstack(rows_w)),
             np.ascontiguousarray(np.vstack(rows_d)))
 
-
-_ = AXES  # the axis order of every (., 5) array above

@@ -16,16 +16,14 @@ The first candidate that passes all three is accepted.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
-
-import numpy as np
+from dataclasses import dataclass, field
 
 from ..errors import VerificationError
 from ..verify import Check, Verdict
 from .certificate import certify_decay_rate
 from .gains import GainDesign, select_gains
 from .levitation import BHAMotion, LevitationRun, harmonic_bha_motion, simulate
-from .loop import (AXES, AXIAL, RADIAL, axis_params, closed_loop, equivalent_damping,
+from .loop import (AXIAL, RADIAL, axis_params, closed_loop, equivalent_damping,
                    equivalent_stiffness, iso_zone, sensitivity_peaks, spectral_abscissa)
 from .rotor import FlywheelRotor
 from .spec import AMBSpec
@@ -224,5 +222,3 @@ def run_amb_stage(spec: AMBSpec, rotor: FlywheelRotor, bha_motion: BHAMotion | N
                      verification=verification, candidates=tuple(r[1] for r in records),
                      sensitivity=sensitivity, nlp=design.to_dict(), runs=runs)
 
-
-_ = (AXES, np, replace)

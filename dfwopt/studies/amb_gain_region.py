@@ -92,11 +92,13 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
                 spec.sensor_gain, ax.position_stiffness)),
             "grid_points": int(dec.size)}
         s = summary[which]
+        gp_zero = -ax.position_stiffness / (ax.current_stiffness * spec.sensor_gain
+                                            * spec.amplifier_overall_gain)
         lines += [f"## {which.capitalize()}", "",
                   f"- grid: G_p {gp[0]:g}..{gp[-1]:g} ({n_p}), G_d {gd[0]:g}..{gd[-1]:g} s "
                   f"({n_d}); stable share {100 * s['stable_fraction']:.1f} %",
                   f"- smallest stabilising G_p on the grid: {s['gp_min_stable']} (K_AMB > 0 "
-                  f"needs G_p > {-ax.position_stiffness / (ax.current_stiffness * spec.sensor_gain * spec.amplifier_overall_gain):.4g})",
+                  f"needs G_p > {gp_zero:.4g})",
                   f"- Table 5.7 gains ({seed_pt[0]:g}, {seed_pt[1]:g} s): decay rate "
                   f"{seed_dec:.3g} 1/s, K_AMB {s['table_5_7_stiffness_n_per_m']:.4g} N/m",
                   f"- best decay rate on the grid {s['max_decay_rate_per_s']:.4g} 1/s",
