@@ -114,11 +114,23 @@ def ppmd_stage(problem: Problem, earlier: dict, ctx: Context) -> StageOutcome:
     return StageOutcome("ppmd", res, verdicts)
 
 
+def apmd_stage(problem: Problem, earlier: dict, ctx: Context) -> StageOutcome:
+    """Flywheel modules as active proof-mass dampers: optuna on the spectral abscissa of the
+    BHA + AMB-loop delay model, verified by the nonlinear simulator with the loop's dynamics."""
+    from .apmd import run_apmd_stage
+    m = earlier["sizing"].result.flywheel.mass
+    res = run_apmd_stage(problem.apmd, problem.drilling, problem.amb, m, out_dir=ctx.out_dir,
+                         storage=ctx.storage, seed=ctx.seed, quick=ctx.quick,
+                         progress=ctx.log.enabled)
+    return StageOutcome("apmd", res, tuple(res.verdicts))
+
+
 #: (name, function, predicate on the problem saying whether it runs)
 STAGES: tuple[tuple[str, Callable, Callable[[Problem], bool]], ...] = (
     ("sizing", sizing_stage, lambda p: True),
     ("amb", amb_stage, lambda p: p.amb is not None),
     ("ppmd", ppmd_stage, lambda p: p.ppmd is not None),
+    ("apmd", apmd_stage, lambda p: p.apmd is not None),
 )
 
 
@@ -212,5 +224,10 @@ def solve(problem: Problem, *, out_dir: str | Path | None = None, seed: int = 0,
             ctx.log(name, "verification failed (see the error below)")
             break
         done[name] = replace(outcome, seconds=time.perf_counter() - ts)
+        if not done[name].accepted:
+            status = "verification_failed"
+            error = VerificationError(name, [v.reason for v in outcome.verdicts])
+            ctx.log(name, "no candidate passed verification (see the error below)")
+            break
         ctx.log(name, f"done in {done[name].seconds:.1f} s")
     return Result(problem, done, status, error, time.perf_counter() - t0)
