@@ -318,6 +318,10 @@ def test_time_history_figure_is_written(tmp_path):
     assert out.stat().st_size > 10_000
     with pytest.raises(ValueError, match="channels"):
         plot_time_histories(r, channels=["nope"], path=tmp_path / "x.png")
+    from dfwopt.drillstring.figures import plot_orbits
+    lat = simulate(BHA0, PDC, rpm(140), formation_stiffness=[80e6], t_end=3.0,
+                   lateral=Lateral(clearance=5e-3))
+    assert plot_orbits(lat, clearance_m=5e-3, path=tmp_path / "o.png").stat().st_size > 5_000
 
 
 # ---------------------------------------------------------------- full-grid validations
