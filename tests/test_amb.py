@@ -336,6 +336,7 @@ def test_stage_quick_accepts_a_certified_verified_design():
     ref = d["candidates"][1]
     assert not ref["accepted"] and "decay_rate_axial" in ref["verdict"]["reason"]
     assert d["candidates"][0]["verdict"]["passed"]
+    assert [v.candidate for v in res.verdicts] == names and res.verdicts[0].passed
 
 
 def test_stage_raises_verification_error_when_no_candidate_survives_a_shock():

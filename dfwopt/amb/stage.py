@@ -62,8 +62,9 @@ def scenario_settings(spec: AMBSpec, name: str, cand: Candidate) -> dict:
 class AMBResult:
     """Outcome of :func:`run_amb_stage`. ``to_dict()`` is the ``amb`` section of result.json.
 
-    ``runs`` (not in ``to_dict``) holds the accepted candidate's simulations by scenario, for
-    :func:`dfwopt.amb.figures.levitation_figures`.
+    ``verdicts`` (the :class:`~dfwopt.verify.Verdict` of every candidate, in order) and
+    ``runs`` (the accepted candidate's simulations by scenario, for
+    :func:`dfwopt.amb.figures.levitation_figures`) are not in ``to_dict``.
     """
 
     accepted: str
@@ -75,6 +76,7 @@ class AMBResult:
     candidates: tuple
     sensitivity: dict
     nlp: dict
+    verdicts: tuple = field(default_factory=tuple, compare=False, repr=False)
     runs: dict = field(default_factory=dict, compare=False, repr=False)
 
     def to_dict(self) -> dict:
@@ -220,5 +222,6 @@ def run_amb_stage(spec: AMBSpec, rotor: FlywheelRotor, bha_motion: BHAMotion | N
     return AMBResult(accepted=cand.name, radial=rec["radial"], axial=rec["axial"],
                      decay_rate_per_s=float(min(decay.values())), certificate=certificate,
                      verification=verification, candidates=tuple(r[1] for r in records),
-                     sensitivity=sensitivity, nlp=design.to_dict(), runs=runs)
+                     sensitivity=sensitivity, nlp=design.to_dict(),
+                     verdicts=tuple(r[7] for r in records), runs=runs)
 
