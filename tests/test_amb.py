@@ -160,6 +160,8 @@ def test_spec_builds_from_toml_with_units_and_rejects_bad_keys():
     assert s.spin_speed == pytest.approx(3141.5926535)
     assert s.radial.derivative_gain == pytest.approx(0.0024)
     assert s.axial.proportional_gain == 6.0 and s.catcher_clearance == pytest.approx(3.5e-4)
+    # the optional lead/lag defaults to a pure lead (unit DC gain, so (5.2) still holds)
+    assert s.lead_lag_gain * s.lead_lag_zero / s.lead_lag_pole == pytest.approx(1.0)
     with pytest.raises(ProblemError, match="amb.radial.position_stiffness"):
         build(AMBSpec, {"radial": {"position_stiffness": "7e6 N/m"}}, "x.toml", "amb")
     with pytest.raises(ProblemError, match="did you mean 'decay_rate'"):

@@ -69,7 +69,7 @@ class AMBSpec:
     notch_frequency: float | None = q("rad/s", None, doc="w_f; default = spin speed")
     notch_quality: float = q("1", 20.0, doc="Q")
     lead_lag: bool = opt(False, doc="insert a lead/lag K_L (s+z)/(s+p) in every axis")
-    lead_lag_gain: float = q("1", 1.0, doc="K_L")
+    lead_lag_gain: float = q("1", 4.0, doc="K_L (default p/z: unit DC gain, a pure lead)")
     lead_lag_zero: float = q("rad/s", 2.0 * math.pi * 200.0, doc="z")
     lead_lag_pole: float = q("rad/s", 2.0 * math.pi * 800.0, doc="p")
     # rotor operation (Table 5.6, 5.7)
