@@ -1,0 +1,103 @@
+"""APMD: the module loop against eqs 5.2-5.3, the delay model's structure, the seed's design."""
+import math
+
+import numpy as np
+import pytest
+
+from dfwopt import apmd, dde
+from dfwopt.amb.spec import AMBSpec
+from dfwopt.drillstring.linear import onset_speed_rpm
+
+AMB = AMBSpec()
+MB, KC, NB = 8500.0, 25e6, 8
+W170 = 170 * math.pi / 30
+TAU = 2 * math.pi / (NB * W170)
+
+
+def test_table_5_7_axial_gains_give_the_seeds_equivalent_bearing():
+    loop = apmd.module_loop(AMB, 6.0, 0.00181)
+    assert loop.stiffness == pytest.approx(5.82e7, rel=1e-3)     # 6*1450*7840 - 1e7
+    assert loop.damping == pytest.approx(2.06e4, rel=2e-3)       # 0.00181*1450*7840
+
+
+def test_gains_for_inverts_5_2_and_5_3():
+    gp, gd = apmd.gains_for(AMB, 132.0, 80.0, 0.3)
+    loop = apmd.module_loop(AMB, gp, gd)
+    assert loop.stiffness == pytest.approx(132.0 * 80.0**2, rel=1e-12)
+    assert loop.damping == pytest.approx(2 * 0.3 * 132.0 * 80.0, rel=1e-12)
+
+
+def test_loop_dc_stiffness_matches_5_2():
+    # the loop's static force per displacement, -K_x - K_i * i/r at s = 0, is K_AMB
+    loop = apmd.module_loop(AMB, 1.2, 1e-3)
+    i_per_r = loop.C_i @ np.linalg.solve(-loop.A, loop.B)
+    k_static = loop.k_x + loop.k_i * i_per_r
+    # K_PA = 1 A/V nominally; the amplifier's exact DC gain is k_PA/(R + gamma k_PA)
+    exact_kpa = 942.0 / (2.4 + 0.997 * 942.0)
+    assert k_static == pytest.approx(1.2 * 1450 * 7840 * exact_kpa - 1e7, rel=1e-9)
+    assert exact_kpa == pytest.approx(1.0, abs=0.003)
+
+
+def test_model_has_exactly_one_rigid_mode_and_bare_case_is_the_pdc_model():
+    loop = apmd.module_loop(AMB, 1.0, 1e-3)
+    A0, A1, tau, rigid = apmd.apmd_model(MB, KC, TAU, 3, 132.0, loop)
+    assert np.allclose((A0 + A1) @ rigid, 0.0)
+    # a static relative displacement is not rigid: the loop pushes back with K_AMB per module
+    z_eq = -np.linalg.solve(loop.A, loop.B)          # loop states at r = 1 m, at rest
+    x = np.concatenate([[0.0, 0.0, 1.0, 0.0], z_eq])
+    assert (A0 + A1)[3] @ x < 0 and (A0 + A1)[1] @ x > 0
+    # no modules: abscissa of m x'' + k_c (x - x(t - tau)) = 0; unstable below rpm* ~ 183 rpm
+    assert onset_speed_rpm(KC, MB, NB) == pytest.approx(183.1, abs=0.2)
+    assert apmd.apmd_abscissa(MB, KC, TAU, 0, 132.0, None) > 0
+
+
+def test_refined_roots_solve_the_full_characteristic_equation():
+    gp, gd = apmd.gains_for(AMB, 132.0, 75.0, 0.3)
+    loop = apmd.module_loop(AMB, gp, gd)
+    A0, A1, tau, _ = apmd.apmd_model(MB, KC, TAU, 7, 132.0, loop)
+    r = apmd.apmd_roots(MB, KC, TAU, 7, 132.0, loop)
+    assert r.newton_converged[:2].all()
+    for lam in r.values[:2]:
+        M = lam * np.eye(A0.shape[0]) - A0 - A1 * np.exp(-lam * tau)
+        s = np.linalg.svd(M, compute_uv=False)
+        assert s[-1] / s[0] < 1e-10
+
+
+def test_seed_design_does_not_stabilise_but_a_tuned_one_does():
+    seed = apmd.module_loop(AMB, 6.0, 0.00181)
+    assert apmd.apmd_abscissa(MB, KC, TAU, 4, 132.0, seed) > 0.5
+    gp, gd = apmd.gains_for(AMB, 132.0, 75.0, 0.3)
+    tuned = apmd.module_loop(AMB, gp, gd)
+    assert apmd.apmd_abscissa(MB, KC, TAU, 7, 132.0, tuned) < -0.5
+
+
+def test_seed_modules_act_like_unsprung_mass():
+    # Table 5.7's stiff axial loop (about 660 rad/s per module, 10x the bounce frequency): the
+    # abscissa is that of the collar with the modules' 528 kg added rigidly
+    stiff = apmd.module_loop(AMB, 6.0, 0.00181)
+    a = apmd.apmd_abscissa(MB, KC, TAU, 4, 132.0, stiff)
+    rigid = dde.spectral_abscissa(np.array([[0, 1], [-KC / (MB + 528), 0]]),
+                                  np.array([[0, 0], [KC / (MB + 528), 0]]), TAU, n_rigid=1)
+    assert a == pytest.approx(rigid, abs=0.05)
+
+
+def test_transmissibility_of_a_module_on_a_moving_base():
+    loop = apmd.module_loop(AMB, 1.0, 1e-3)
+    r_lo, _, _ = apmd.transmissibility(loop, 132.0, 1.0)
+    r_hi, _, _ = apmd.transmissibility(loop, 132.0, 1e4)
+    assert r_lo < 1e-3          # slow base motion: the module follows
+    assert r_hi == pytest.approx(1.0, rel=0.05)   # fast: the module stays, r = -x
+
+
+@pytest.mark.slow
+def test_stage_finds_and_verifies_a_design(tmp_path):
+    import dfwopt
+    p = dfwopt.load_problem("apmd_light_bha").updated({"apmd.n_trials": 60,
+                                                       "apmd.startup_check": False})
+    r = dfwopt.solve(p, out_dir=tmp_path, quick=True)
+    assert r.exit_code == 0, r.to_dict().get("error")
+    a = r.to_dict()["apmd"]
+    assert a["best"]["abscissa_per_s"] <= -0.2
+    assert a["best"]["total_mass_kg"] <= 0.15 * 8500
+    seed = next(c for c in a["candidates"] if c["name"] == "seed_design")
+    assert seed["verified"] is False and seed["abscissa_per_s"] > 0
