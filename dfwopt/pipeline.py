@@ -93,14 +93,38 @@ def _rotor_from_sizing(sz: SizingResult):
                                               f.material.density)
 
 
+def drilling_motion(problem: Problem, amb, *, quick: bool = False):
+    """The BHA motion the bearings see in the AMB stage's drilling case (seed Table 5.7: roller
+    cone, ``amb.top_drive_speed``, ``amb.formation_stiffness``), from the nonlinear drillstring
+    simulator with its lateral degrees of freedom: a start-up, then the window of
+    ``amb.duration`` seconds after the top drive has reached speed and settled."""
+    from dataclasses import replace as _replace
+    from .amb.levitation import BHAMotion
+    from .drillstring.sim import simulate
+    bit = _replace(problem.drilling.roller_cone, formation_stiffness=amb.formation_stiffness)
+    settle = 3.0 if quick else 6.0
+    duration = min(amb.duration, 0.2) if quick else amb.duration
+    res = simulate(problem.drilling.bha, bit, [amb.top_drive_speed], initial="startup",
+                   lateral=True, t_end=settle + duration + 0.01, record=True)
+    if res.diverged[0]:
+        raise VerificationError("amb", [f"drilling case diverged: {res.status_text(0)}"])
+    m = BHAMotion.from_drillstring(res).window(settle, settle + duration)
+    acc = None if m.axial_acceleration is None else m.axial_acceleration
+    return BHAMotion(t=m.t - m.t[0], axial=m.axial - m.axial[0], lateral_a=m.lateral_a,
+                     lateral_b=m.lateral_b, axial_acceleration=acc), res
+
+
 def amb_stage(problem: Problem, earlier: dict, ctx: Context) -> StageOutcome:
     """Magnetic-bearing gains for the sized rotor (CasADi NLP + LMI certificate), verified by
-    nonlinear levitation in the drilling BHA."""
+    nonlinear levitation in the BHA motion of the drillstring simulator."""
     from .amb.stage import run_amb_stage
     rotor = _rotor_from_sizing(earlier["sizing"].result)
-    res = run_amb_stage(problem.amb, rotor, None, quick=ctx.quick)
-    verdicts = tuple(getattr(res, "verdicts", ()))
-    return StageOutcome("amb", res, verdicts)
+    motion, sim = drilling_motion(problem, problem.amb, quick=ctx.quick)
+    ctx.log("amb", f"BHA motion from the drillstring simulator: axial amplitude "
+                   f"{sim.metrics.axial_velocity_amplitude_mm_per_s[0]:.3g} mm/s")
+    res = run_amb_stage(problem.amb, rotor, motion, quick=ctx.quick)
+    return StageOutcome("amb", res, tuple(getattr(res, "verdicts", ())),
+                        data={"drilling": sim})
 
 
 def ppmd_stage(problem: Problem, earlier: dict, ctx: Context) -> StageOutcome:

@@ -79,6 +79,60 @@ class AMBResult:
     verdicts: tuple = field(default_factory=tuple, compare=False, repr=False)
     runs: dict = field(default_factory=dict, compare=False, repr=False)
 
+    def summary(self) -> str:
+        r, a = self.radial, self.axial
+        return (f"{self.accepted}: radial K {r['stiffness_n_per_m']:.3g} N/m, C "
+                f"{r['damping_n_s_per_m']:.3g} N s/m; axial K {a['stiffness_n_per_m']:.3g} "
+                f"N/m, C {a['damping_n_s_per_m']:.3g} N s/m; decay {self.decay_rate_per_s:.3g}"
+                f" 1/s (LMI-certified); peak orbit "
+                f"{self.verification['peak_relative_displacement_m'] * 1e3:.3g} mm")
+
+    def report(self, doc, out_dir) -> None:
+        """The AMB section of the report: seed vs dfwopt gains, certificate, ISO zone,
+        verification per scenario, the seed's figure set for the nominal scenario."""
+        from .figures import levitation_figures
+        doc.h("AMB: five-axis levitation loop (seed sec 2.3, 5.4, Table 5.7)")
+        seed = next((c for c in self.candidates if c["name"] == "table_5_7"), None)
+        acc = next(c for c in self.candidates if c["name"] == self.accepted)
+        rows = []
+        for ax in ("radial", "axial"):
+            for key, label in (("gp", "G_p"), ("gd", "G_d [s]"),
+                               ("stiffness_n_per_m", "K_AMB [N/m] (5.2)"),
+                               ("damping_n_s_per_m", "C_AMB [N s/m] (5.3)")):
+                rows.append([f"{ax} {label}", seed[ax][key] if seed else "-", acc[ax][key]])
+            rows.append([f"{ax} decay rate [1/s]", seed[f"decay_rate_{ax}_per_s"] if seed
+                         else "-", acc[f"decay_rate_{ax}_per_s"]])
+        rows.append(["seed's quoted K_AMB radial / axial [N/m]", "6.23e5 / 5.8e7 (sec 5.5)",
+                     ""])
+        rows.append(["verified", bool(seed and seed["verdict"]["passed"]), True])
+        doc.table(["quantity", "seed (Table 5.7)", f"dfwopt ({self.accepted})"], rows)
+        c = self.certificate
+        doc.p(f"Stability certificate: Lyapunov LMI A^T P + P A + 2 alpha P < 0, P > 0, solved "
+              f"with cvxpy + Clarabel for the radial (with gyroscopics) and axial subsystems, "
+              f"alpha = {c['alpha_per_s']:.3g} 1/s, margin {c['margin_per_s']:.3g} 1/s. "
+              f"Sensitivity peaks: radial {self.sensitivity['peak_radial']:.3g} (ISO 14839-3 "
+              f"zone {self.sensitivity['iso_14839_zone_radial']}), axial "
+              f"{self.sensitivity['peak_axial']:.3g} (zone "
+              f"{self.sensitivity['iso_14839_zone_axial']}).")
+        if seed and not seed["verdict"]["passed"]:
+            doc.p("Table 5.7's gains are rejected here: " + seed["verdict"]["reason"][:400])
+        v = self.verification
+        doc.table(["scenario", "peak orbit A [mm]", "peak orbit B [mm]", "peak axial [mm]",
+                   "peak current [A]", "peak amplifier voltage [V]", "saturated [s]"],
+                  [[sc, m["peak_relative_displacement_a_m"] * 1e3,
+                    m["peak_relative_displacement_b_m"] * 1e3,
+                    m["peak_relative_displacement_axial_m"] * 1e3, m["peak_current_a"],
+                    m["peak_voltage_v"], m["saturation_time_s"]]
+                   for sc, m in v["scenarios"].items()])
+        doc.p(f"Catcher clearance {v['catcher_clearance_m'] * 1e3:.2f} mm; BHA motion: "
+              f"{v['bha_motion']}; {v['simulated_time_s']:.3g} s per scenario at a "
+              f"{v['time_step_s']:.2g} s step.")
+        run = self.runs.get("nominal") or next(iter(self.runs.values()), None)
+        if run is not None:
+            for p in levitation_figures(run, out_dir, prefix="amb",
+                                        clearance=v["catcher_clearance_m"]):
+                doc.figure(p, p.stem.replace("_", " "))
+
     def to_dict(self) -> dict:
         return {"accepted_candidate": self.accepted, "radial": self.radial,
                 "axial": self.axial, "decay_rate_per_s": self.decay_rate_per_s,
@@ -211,7 +265,7 @@ def run_amb_stage(spec: AMBSpec, rotor: FlywheelRotor, bha_motion: BHAMotion | N
         "saturation_time_s": worst("saturation_time_s"),
         "catcher_clearance_m": spec.catcher_clearance, "simulated_time_s": duration,
         "time_step_s": spec.time_step, "scenarios": metrics,
-        "bha_motion": "given" if bha_motion is not None else "harmonic design motion"}
+        "bha_motion": "the drillstring simulator's collar motion" if bha_motion is not None else "harmonic design motion"}
     certificate = {"method": "lyapunov_lmi_cvxpy_clarabel", "passed": True,
                    "alpha_per_s": alpha,
                    "margin_per_s": min(c.margin_per_s for c in certs.values()),
