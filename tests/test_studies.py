@@ -1,0 +1,243 @@
+"""Study reports: every shipped study runs in quick mode and writes CSV + PNG + report.md with a
+JSON-able summary; real-number checks of the chebyshev_vs_simulation and universal_ppmd studies
+(closed forms, the linearised state-dependent delay, the seed's Tables 6.1-6.4 pattern)."""
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from dfwopt.drillstring.linear import onset_speed_rpm
+from dfwopt.drillstring.params import BHA, PPMD, PDCBit, RollerConeBit, rpm_to_rad_s
+from dfwopt.drillstring.sim import simulate
+from dfwopt.studies import definitions, load, run_study
+from dfwopt.studies.chebyshev_vs_simulation import linear_onset_rpm, simulated_onset_rpm
+from dfwopt.studies.universal_ppmd import (TABLE_6_1, TABLE_6_3, TABLE_6_4, pdc_abscissa,
+                                           roller_cone_abscissa, roller_cone_forced_velocity)
+
+BHA0 = BHA()
+PDC = PDCBit()
+RC = RollerConeBit()
+UNIVERSAL = PPMD.from_ratios(BHA0.mass, 0.15, 30.0, 0.3)
+
+# Quick runs measured at about 2-8 s each on the shared 2-core box (load ~4); the rest (10-50 s)
+# are slow. A study not listed here (added later) is treated as slow until measured.
+FAST_STUDIES = {"sizing", "stability_chart", "amb_gain_region", "eigenvalue_plot",
+                "chebyshev_vs_simulation", "universal_ppmd"}
+
+
+def _rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.fixture(scope="session")
+def quick_run(tmp_path_factory):
+    """Run a study once per session in quick mode: name -> (out_dir, summary)."""
+    cache = {}
+
+    def get(name):
+        if name not in cache:
+            out = tmp_path_factory.mktemp(name)
+            cache[name] = (out, run_study(load(name), out, quick=True))
+        return cache[name]
+    return get
+
+
+# ---------------------------------------------------------------- every shipped study
+@pytest.mark.parametrize("name", [
+    pytest.param(n, marks=() if n in FAST_STUDIES else pytest.mark.slow)
+    for n in sorted(definitions())])
+def test_every_study_writes_csv_png_report_and_json_summary(name, quick_run):
+    out, summary = quick_run(name)
+    files = {p.suffix for p in out.iterdir() if p.stat().st_size > 0}
+    assert {".csv", ".png"} <= files, f"{name} wrote {sorted(p.name for p in out.iterdir())}"
+    report = (out / "report.md").read_text()
+    assert report.startswith("# ") and len(report) > 200
+    assert isinstance(summary, dict) and summary
+    assert json.loads(json.dumps(summary)).keys() == summary.keys()
+
+
+# ---------------------------------------------------------------- chebyshev_vs_simulation
+def test_linear_onset_without_ppmd_is_the_closed_form_and_passes_the_chebyshev_check():
+    k = np.linspace(20e6, 200e6, 7)
+    lin = linear_onset_rpm(k)
+    closed = 60.0 / (8 * math.pi) * np.sqrt(2.0 * k / BHA0.mass)
+    np.testing.assert_allclose(lin.onset_rpm, closed, rtol=1e-10)
+    # the Chebyshev abscissa changes sign at the onset (1e-3 on either side)
+    assert np.all(lin.abscissa_below_per_s > 0) and np.all(lin.abscissa_above_per_s < 0)
+
+
+def test_linear_onset_with_ppmd_and_with_the_state_dependent_delay():
+    k = np.array([40e6, 80e6, 160e6])
+    bare = linear_onset_rpm(k).onset_rpm
+    with_ppmd = linear_onset_rpm(k, mass_ratio=0.15)
+    # the universal PPMD lowers the onset (80 MN/m: 102.4 -> 93.9 rpm)
+    assert np.all(with_ppmd.onset_rpm < bare)
+    assert with_ppmd.onset_rpm[1] == pytest.approx(93.88, abs=0.05)
+    assert np.all(with_ppmd.abscissa_below_per_s > 0) and np.all(with_ppmd.abscissa_above_per_s < 0)
+    # the linearised state-dependent delay lowers it further, by a share falling like 1/k_c
+    sd = linear_onset_rpm(k, state_delay=True)
+    share = (bare - sd.onset_rpm) / bare
+    assert np.all(share > 0) and np.all(share < 0.02)
+    np.testing.assert_allclose(share * k, share[0] * k[0], rtol=0.15)
+    assert np.all(sd.abscissa_below_per_s > 0) and np.all(sd.abscissa_above_per_s < 0)
+
+
+def test_simulated_onset_within_10_percent_of_closed_form_and_on_the_state_delay_model():
+    k = np.array([80e6, 120e6, 160e6])
+    closed = onset_speed_rpm(k, BHA0.mass, 8)
+    sim = simulated_onset_rpm(BHA0, PDC, k, 0.8 * closed, 1.2 * closed, tol_rpm=0.5)
+    assert sim.bracket_ok.all()
+    np.testing.assert_allclose(sim.onset_rpm, closed, rtol=0.10)
+    # below the constant-delay onset (the seed: "the lumped model under-predicts"), and on the
+    # onset of the model with the linearised state-dependent delay to the bracket width
+    assert np.all(sim.onset_rpm < closed)
+    sd = linear_onset_rpm(k, state_delay=True).onset_rpm
+    assert np.all(np.abs(sim.onset_rpm - sd) <= 0.5 * (sim.hi_rpm - sim.lo_rpm) + 0.05)
+    # one batched simulate call per round (plus the end-point check), all stiffnesses at once
+    assert sim.runs == 3 * (2 + 7 * sim.rounds)
+
+
+def test_simulated_onset_flags_a_bracket_that_is_not_unstable_below_stable_above():
+    k = np.array([80e6])
+    on = onset_speed_rpm(k, BHA0.mass, 8)
+    sim = simulated_onset_rpm(BHA0, PDC, k, 1.1 * on, 1.3 * on, t_end=10.0)
+    assert not sim.bracket_ok[0] and np.isnan(sim.onset_rpm[0]) and sim.rounds == 0
+
+
+def test_onset_functions_and_studies_reject_bad_input(tmp_path):
+    from dfwopt.studies import chebyshev_vs_simulation, universal_ppmd
+    with pytest.raises(ValueError, match="k_c"):
+        linear_onset_rpm([-1.0])
+    with pytest.raises(ValueError, match="mass_ratio"):
+        linear_onset_rpm([80e6], mass_ratio=-0.1)
+    with pytest.raises(ValueError, match="lo_rpm"):
+        simulated_onset_rpm(BHA0, PDC, [80e6], 120.0, 100.0)
+    for study in (chebyshev_vs_simulation, universal_ppmd):
+        with pytest.raises(ValueError, match="params: unknown keys"):
+            study.run(tmp_path, {"no_such_key": 1})
+    with pytest.raises(ValueError, match="bracket"):
+        chebyshev_vs_simulation.run(tmp_path, {"bracket": [1.1, 1.4]})
+    with pytest.raises(ValueError, match="window_s"):
+        universal_ppmd.run(tmp_path, {"t_end_s": 10.0, "window_s": 40.0})
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("name", ["chebyshev_vs_simulation", "universal_ppmd"])
+def test_summaries_are_strict_json(name, quick_run):
+    json.dumps(quick_run(name)[1], allow_nan=False)
+
+
+def test_chebyshev_vs_simulation_csv_columns_and_numbers(quick_run):
+    out, summary = quick_run("chebyshev_vs_simulation")
+    rows = _rows(out / "onset.csv")
+    assert list(rows[0])[:5] == ["formation_stiffness_n_per_m", "ppmd_mass_ratio",
+                                 "onset_linear_rpm", "onset_simulation_rpm", "deviation_pct"]
+    k = np.array([float(r["formation_stiffness_n_per_m"]) for r in rows])
+    ratio = np.array([float(r["ppmd_mass_ratio"]) for r in rows])
+    lin = np.array([float(r["onset_linear_rpm"]) for r in rows])
+    sim = np.array([float(r["onset_simulation_rpm"]) for r in rows])
+    dev = np.array([float(r["deviation_pct"]) for r in rows])
+    assert len(set(k)) >= 5 and set(ratio) == {0.0, 0.15}
+    bare = ratio == 0
+    np.testing.assert_allclose(lin[bare], onset_speed_rpm(k[bare], BHA0.mass, 8), atol=1e-3)
+    np.testing.assert_allclose(dev, 100 * (sim - lin) / lin, atol=2e-3)
+    mid = (k >= 80e6) & (k <= 160e6)
+    assert np.all(np.abs(dev[mid]) < 10.0) and np.all(dev < 0.2)
+    assert summary["chebyshev_check_passed"] and summary["brackets_valid"]
+
+
+# ---------------------------------------------------------------- universal_ppmd
+def test_seed_tables_are_transcribed():
+    assert TABLE_6_1[80e6][100] == 0.5 and TABLE_6_1[160e6][120] == 88
+    assert TABLE_6_3[120e6][60] == 62 and TABLE_6_3[160e6][140] == 70
+    assert TABLE_6_4[80e6][60] == {0.15: 76.92, 0.2: 81.54, 0.25: 84.62}
+    assert TABLE_6_4[160e6][140] == {0.15: 92.86, 0.2: 94.29, 0.25: 95.71}
+    for t in (TABLE_6_1, TABLE_6_3, TABLE_6_4):
+        assert set(t) == {80e6, 120e6, 160e6}
+        assert all(set(v) == set(range(60, 141, 10)) for v in t.values())
+
+
+def test_pdc_abscissa_changes_sign_at_the_closed_form_onset():
+    k = np.array([80e6, 120e6, 160e6])
+    on = onset_speed_rpm(k, BHA0.mass, 8)
+    below = pdc_abscissa(BHA0.mass, k, 0.99 * on, 0.0, 0.0)
+    above = pdc_abscissa(BHA0.mass, k, 1.01 * on, 0.0, 0.0)
+    assert np.all(below > 0) and np.all(above < 0)
+    # unsprung mass m (1 + r) moves the onset to rpm* / sqrt(1 + r)
+    a = pdc_abscissa(BHA0.mass, k, 1.01 * on / math.sqrt(1.5), 0.0, 0.5)
+    assert np.all(a < 0)
+
+
+def test_roller_cone_forced_response_closed_form():
+    k = np.array([80e6, 160e6])
+    rpm = np.array([60.0, 140.0])
+    w = rpm_to_rad_s(rpm)
+    bare = roller_cone_forced_velocity(BHA0.mass, RC, k, rpm, 0.0, 0.0)
+    np.testing.assert_allclose(bare, w * k * 1e-3 / np.abs(k - BHA0.mass * w**2), rtol=1e-12)
+    tiny = roller_cone_forced_velocity(BHA0.mass, RC, k, rpm, 1e-9, 0.0)
+    np.testing.assert_allclose(tiny, bare, rtol=1e-6)
+    # no axial damping without a PPMD: marginal; the PPMD makes the undelayed system decay
+    assert np.all(roller_cone_abscissa(BHA0.mass, k, 0.0, 0.0) == pytest.approx(0.0, abs=1e-9))
+    assert np.all(roller_cone_abscissa(BHA0.mass, k, 0.15, 0.0) < -1.0)
+
+
+def test_universal_ppmd_reduces_pdc_bounce_at_60_to_130_rpm():
+    """Tables 6.1/6.2 pattern with the study's window (40 s of 60 s): wherever the bare BHA
+    bounces (> 1 mm/s) at 60-130 rpm, the 0.15 PPMD lowers the amplitude; at 60-80 rpm by
+    10-45 % (seed: 20-34 %)."""
+    speeds = np.arange(60.0, 131.0, 10.0)
+    kk, ss = np.meshgrid([80e6, 120e6, 160e6], speeds, indexing="ij")
+    n = kk.size
+    r = simulate(BHA0, PDC, rpm_to_rad_s(np.tile(ss.ravel(), 2)),
+                 formation_stiffness=np.tile(kk.ravel(), 2),
+                 ppmd=[None] * n + [UNIVERSAL] * n, t_end=60.0, window_s=40.0, record=False)
+    a = r.metrics.axial_velocity_amplitude_mm_per_s
+    bare, damped = a[:n].reshape(kk.shape), a[n:].reshape(kk.shape)
+    bounce = bare > 1.0
+    assert bounce.sum() >= 17
+    assert np.all(damped[bounce] < bare[bounce])
+    red = 100 * (1 - damped[:, :3] / bare[:, :3])
+    assert np.all((red > 10) & (red < 45))
+    # and the bounce follows the linear abscissa point by point
+    ab = pdc_abscissa(BHA0.mass, kk.ravel(), ss.ravel(), 0.0, 0.0).reshape(kk.shape)
+    assert np.array_equal(ab > 0, bounce)
+
+
+def test_roller_cone_ppmd_leaves_the_forced_response_and_a_start_from_rest_explains_table_6_3():
+    k = np.array([80e6, 120e6, 160e6])
+    rpm = np.full(3, 80.0)
+    forced = 1e3 * roller_cone_forced_velocity(BHA0.mass, RC, k, rpm, 0.15, 0.0)
+    r = simulate(BHA0, RC, rpm_to_rad_s(np.tile(rpm, 2)), formation_stiffness=np.tile(k, 2),
+                 ppmd=[UNIVERSAL] * 3 + [None] * 3, initial=["steady"] * 3 + ["startup"] * 3,
+                 t_end=20.0, record=False)
+    a = r.metrics.axial_velocity_amplitude_mm_per_s
+    np.testing.assert_allclose(a[:3], forced, rtol=0.05)
+    # bare, from rest with W_0 applied: free vibration W_0/sqrt(k_c m) on top of the forced part
+    free = 1e3 * BHA0.static_load / np.sqrt(k * BHA0.mass)
+    bare_forced = 1e3 * roller_cone_forced_velocity(BHA0.mass, RC, k, rpm, 0.0, 0.0)
+    np.testing.assert_allclose(a[3:], free + bare_forced, rtol=0.10)
+    # the seed's Table 6.3 at 80 rpm (68, 66, 58 mm/s) has that size and falls with k_c
+    seed = np.array([TABLE_6_3[kc][80] for kc in k])
+    assert np.all(np.diff(a[3:]) < 0) and np.all(np.diff(seed) < 0)
+    assert np.all((a[3:] > 0.5 * seed) & (a[3:] < seed))
+
+
+def test_universal_ppmd_study_tables(quick_run):
+    out, summary = quick_run("universal_ppmd")
+    rows = _rows(out / "tables.csv")
+    assert {r["bit"] for r in rows} == {"pdc", "roller_cone"}
+    rc = [r for r in rows if r["bit"] == "roller_cone" and r["ppmd_mass_ratio"] != "0"]
+    # every roller-cone point: the PPMD reduces the amplitude, to the linear forced response
+    assert all(float(r["reduction_pct"]) > 30 for r in rc)
+    assert all(float(r["amplitude_mm_per_s"]) == pytest.approx(
+        float(r["linear_forced_amplitude_mm_per_s"]), rel=0.05) for r in rc)
+    seeded = [r for r in rows if r["bit"] == "roller_cone" and r["seed_reduction_pct"]]
+    assert len(seeded) == 3 * 9 * 3
+    sweeps = _rows(out / "sweeps.csv")
+    assert {r["sweep"] for r in sweeps} >= {"mass_sweep_sprung", "mass_sweep_unsprung",
+                                            "stiffness_sweep_bare", "stiffness_sweep_sprung",
+                                            "stiffness_sweep_unsprung"}
+    assert summary["pdc_table_points"] == 27
