@@ -99,7 +99,8 @@ class PPMDSpec:
     torsional: bool = opt(False, doc="also design a torsional absorber (J_f = mass ratio x J)")
     torsional_natural_frequency: tuple[float, float] = q("rad/s", [0.2, 20.0])
     torsional_damping_ratio: tuple[float, float] = q("1", [0.02, 2.0])
-    linearise_delay: bool = opt(False, doc="couple torsion into the depth of cut (SPEC 3.3)")
+    linearise_delay: bool = opt(False, doc="couple torsion into the depth of cut (SPEC 3.3; "
+                                "slower, see abscissa_table); false: the seed's axial model")
     # effort and verification
     n_trials: int = opt(200, ge=1, doc="trials of the search (quick: a sixth, at least 30)")
     n_verify: int = opt(5, ge=1, doc="best candidates simulated")
@@ -175,9 +176,13 @@ def abscissa_table(bha: BHA, bit: PDCBit, ppmds: Sequence[PPMD | None],
         ``None``: the bare BHA.
     points : sequence of (speed [rad/s], formation stiffness k_c [N/m])
     linearise_delay : bool
-        False: the axial model ``m x'' + k_c (x - x(t - tau)) = PPMD force`` (SPEC.md 3.3), all
-        designs and points in one batched Chebyshev call. True: the coupled axial-torsional
-        model with the state-dependent delay linearised (torsion acts on the depth of cut).
+        False: the seed's axial model ``m x'' + k_c (x - x(t - tau)) = PPMD force`` (SPEC.md
+        3.3). True: the coupled axial-torsional model with the state-dependent delay
+        linearised, so that torsion acts on the depth of cut (beyond the seed; it agrees with
+        the nonlinear simulator where the axial model is optimistic by about 0.1 1/s near the
+        minimum mass). Its abscissa is never below the drill-pipe torsional mode's real part,
+        ``-C_T / (2 J)`` (-0.60 1/s with Table 5.1). Either way all designs and points go
+        through one batched Chebyshev call.
     unsprung_mass : float
         Mass added rigidly to the collar [kg].
 
@@ -207,12 +212,17 @@ def abscissa_table(bha: BHA, bit: PDCBit, ppmds: Sequence[PPMD | None],
             out[bare] = spectral_abscissa_batch(A0, A1, taus, n_rigid=1,
                                                 rigid_modes=linear.AXIAL_RIGID_MODE[:, None])
         return out
-    for i, p in enumerate(ppmds):
-        for j, (w, kc) in enumerate(pts):
-            mdl = linear.pdc_model(bha, bit.with_stiffness(kc), w, ppmd=p,
-                                   unsprung_mass=unsprung_mass, torsion=True,
-                                   linearise_delay=True)
-            out[i, j] = mdl.spectral_abscissa()
+    models = [linear.pdc_model(bha, bit.with_stiffness(kc), w, ppmd=p,
+                               unsprung_mass=unsprung_mass, torsion=True, linearise_delay=True)
+              for p in ppmds for w, kc in pts]
+    for shape in {(m.A0.shape, m.n_rigid) for m in models}:   # with / without a torsional ring
+        idx = [i for i, m in enumerate(models) if (m.A0.shape, m.n_rigid) == shape]
+        sub = [models[i] for i in idx]
+        alpha = spectral_abscissa_batch(
+            np.stack([m.A0 for m in sub]), np.stack([m.A1[0] for m in sub]),
+            np.array([m.tau[0] for m in sub]), n_rigid=shape[1],
+            rigid_modes=np.stack([m.rigid_modes for m in sub]))
+        out.reshape(-1)[idx] = alpha
     return out
 
 

@@ -61,7 +61,7 @@ def test_spec_reads_engineering_units_and_defaults():
     ({"margin": -0.1}, "ppmd.margin"),
     ({"envelope_grid": [1, 4]}, "ppmd.envelope_grid[0]"),
     ({"kind": "minmass"}, "ppmd.kind"),
-    ({"torsional": True}, "ppmd.torsional"),                              # needs linearise_delay
+    ({"torsional": True, "linearise_delay": False}, "ppmd.torsional"),    # would be undetermined
     ({"mass_ratios": [0.1, 0.2]}, "ppmd.mass_ratios"),                    # unknown key
 ])
 def test_bad_search_bounds_are_problem_errors_naming_the_key(table, key):
@@ -138,6 +138,20 @@ def test_min_mass_design_meets_the_margin_independently_and_is_the_lightest():
                                 for a, b in zip(ms, ms[1:]))
     # far lighter than the unsprung alternative (seed: about 3 times)
     assert ppmd.unsprung_added_mass(BHA, BIT, w, BIT.k_c, margin) > 3 * best.ppmd.mass
+
+
+def test_coupled_model_is_floored_by_the_torsional_mode_and_stricter_near_the_minimum():
+    w = rpm_to_rad_s(105.0)
+    # the seed-model minimum for a 0.1 1/s margin (curve.csv at 105 rpm) is slightly unstable
+    # once torsion acts on the depth of cut (the simulator agrees: its steady kick grows)
+    lightest = ppmd.PPMD(mass=4680.0, stiffness=12.634e6, damping=43.11e3)
+    heavy = ppmd.ppmd_from_ratios(BHA, 0.4, 50.0, 0.3)
+    axial = ppmd.abscissa_table(BHA, BIT, [lightest, heavy], [(w, BIT.k_c)])[:, 0]
+    coupled = ppmd.abscissa_table(BHA, BIT, [lightest, heavy], [(w, BIT.k_c)],
+                                  linearise_delay=True)[:, 0]
+    assert axial[0] < -0.09 and coupled[0] > 0.0
+    floor = -BHA.torsional_damping / (2 * BHA.inertia)             # drill-pipe torsional mode
+    assert axial[1] < floor - 1.0 and coupled[1] == pytest.approx(floor, abs=0.02)
 
 
 def test_min_mass_out_of_reach_is_infeasible_naming_the_constraint():

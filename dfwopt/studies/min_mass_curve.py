@@ -1,0 +1,232 @@
+"""Study: minimum sprung (PPMD) and unsprung (added collar) mass against top-drive speed (seed
+Fig 5.1, sec 5.2).
+
+At each speed (65-130 rpm, PDC bit, k_c = 134.4 MN/m, Table 5.1's 87 t BHA):
+
+* **sprung**: the lightest PPMD whose spectral abscissa is ``<= -margin``
+  (:func:`dfwopt.ppmd.search_ppmd`, kind ``min_mass``: an optuna search refined by a bisection on
+  the mass with the tuning re-optimised), with its stiffness and damping;
+* **unsprung**: the least mass added rigidly to the collar for the same margin (bisection on
+  the linear model); with margin 0 it is the closed form ``8 k_c / (n Omega)^2 - m`` that
+  inverts ``rpm* = 60/(n pi) sqrt(2 k_c / m)`` (``unsprung_onset_mass_kg``).
+
+Each design is then simulated by the nonlinear model (:func:`dfwopt.drillstring.verify.
+verify_candidates`: a small kick from steady drilling and a start-up from rest). A linearly
+stable design can still sustain a large bit-bounce cycle after a start-up (the model is
+bistable near the onset), so behind the lightest sprung design a ladder of heavier re-tuned
+ones is simulated too and ``verified_sprung_mass_kg`` is the lightest of them that passed.
+
+Outputs: ``curve.csv`` (speed_rpm, sprung_mass_kg, sprung_stiffness_n_per_m,
+sprung_damping_n_s_per_m, unsprung_mass_kg, verified, then the extra columns), ``seed.csv``
+(the seed's 105 rpm numbers beside dfwopt's), ``min_mass_curve.png`` and ``report.md``.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .. import ppmd  # noqa: E402
+from ..drillstring.params import PPMD, Drilling, rpm_to_rad_s  # noqa: E402
+from ..drillstring.verify import VibrationThresholds, verify_candidates  # noqa: E402
+
+#: Seed sec 5.2 at 105 rpm: 49 t unsprung, 17 t sprung on 42.4 MN/m and 0.72 MN s/m.
+SEED_105 = {"speed_rpm": 105.0, "unsprung_mass_kg": 49e3, "sprung_mass_kg": 17e3,
+            "sprung_stiffness_n_per_m": 42.4e6, "sprung_damping_n_s_per_m": 0.72e6}
+
+DEFAULTS = dict(speeds_rpm=list(range(65, 131, 5)), formation_stiffness_n_per_m=134.4e6,
+                margin_per_s=0.1, n_trials=60, n_ladder=6, mass_ratio_bounds=[1e-4, 1.0],
+                seed=0)
+QUICK = dict(speeds_rpm=[65, 85, 105, 125], n_trials=30, n_ladder=3)
+
+COLUMNS = ["speed_rpm", "sprung_mass_kg", "sprung_stiffness_n_per_m", "sprung_damping_n_s_per_m",
+           "unsprung_mass_kg", "verified", "sprung_abscissa_per_s", "sprung_failing_metric",
+           "verified_sprung_mass_kg", "unsprung_onset_mass_kg", "unsprung_verified",
+           "unsprung_failing_metric", "unsprung_to_sprung_ratio"]
+
+
+def _first_failure(verdict) -> str:
+    if verdict.passed:
+        return ""
+    bad = [c for c in verdict.checks if not c.passed]
+    if not bad:
+        return verdict.reason
+    c = bad[0]
+    return f"{c.name.split(' @')[0]} [{c.scenario}] = {c.value:.3g} (limit {c.limit:.3g})"
+
+
+def curve_point(drilling: Drilling, speed_rpm: float, k_c: float, margin: float, *,
+                n_trials: int, n_ladder: int, mass_ratio_bounds, seed: int,
+                thresholds: VibrationThresholds) -> dict:
+    """One row of curve.csv: the sprung and unsprung minimum masses at one speed, verified."""
+    bha, bit = drilling.bha, drilling.pdc
+    w = rpm_to_rad_s(speed_rpm)
+    spec = ppmd.PPMDSpec(kind="min_mass", speed=w, formation_stiffness=k_c, margin=margin,
+                         n_trials=n_trials, n_verify=n_ladder,
+                         mass_ratio=tuple(mass_ratio_bounds))
+    found = ppmd.search_ppmd(spec, drilling, storage=None, in_memory=True, seed=seed,
+                             progress=False)
+    ladder = list(found.candidates)
+    point = [(w, k_c)]
+    verdicts = verify_candidates(bha, bit, [c.ppmd for c in ladder], point, thresholds,
+                                 names=[c.name() for c in ladder])
+    best, v0 = ladder[0], verdicts[0]
+    passed = [c for c, v in zip(ladder, verdicts) if v.passed]
+    added = ppmd.unsprung_added_mass(bha, bit, w, k_c, margin)
+    row = {"speed_rpm": speed_rpm,
+           "sprung_mass_kg": 0.0 if best.ppmd is None else best.ppmd.mass,
+           "sprung_stiffness_n_per_m": 0.0 if best.ppmd is None else best.ppmd.stiffness,
+           "sprung_damping_n_s_per_m": 0.0 if best.ppmd is None else best.ppmd.damping,
+           "unsprung_mass_kg": added, "verified": v0.passed,
+           "sprung_abscissa_per_s": best.worst_abscissa,
+           "sprung_failing_metric": _first_failure(v0),
+           "verified_sprung_mass_kg": (passed[0].ppmd.mass if passed[0].ppmd else 0.0)
+           if passed else math.nan,
+           "unsprung_onset_mass_kg": max(0.0, ppmd.unsprung_onset_mass(k_c, w, bit.n_blades)
+                                         - bha.mass)}
+    if math.isfinite(added):
+        (vu,) = verify_candidates(bha, bit, [None], point, thresholds, unsprung_mass=added,
+                                  names=["unsprung"])
+        row["unsprung_verified"] = vu.passed
+        row["unsprung_failing_metric"] = _first_failure(vu)
+    else:
+        row["unsprung_verified"], row["unsprung_failing_metric"] = False, "margin unreachable"
+    row["unsprung_to_sprung_ratio"] = (added / row["sprung_mass_kg"]
+                                       if row["sprung_mass_kg"] > 0 else math.nan)
+    return row
+
+
+def seed_comparison(drilling: Drilling, k_c: float, margin: float, row: dict,
+                    thresholds: VibrationThresholds) -> list[dict]:
+    """The seed's 105 rpm design beside dfwopt's (abscissa by the same linear model)."""
+    bha, bit = drilling.bha, drilling.pdc
+    w = rpm_to_rad_s(SEED_105["speed_rpm"])
+    seed_ppmd = PPMD(mass=SEED_105["sprung_mass_kg"],
+                     stiffness=SEED_105["sprung_stiffness_n_per_m"],
+                     damping=SEED_105["sprung_damping_n_s_per_m"])
+    a_seed = ppmd.abscissa_table(bha, bit, [seed_ppmd], [(w, k_c)])[0, 0]
+    (v_seed,) = verify_candidates(bha, bit, [seed_ppmd], [(w, k_c)], thresholds,
+                                  names=["seed_17t"])
+    a_unsprung = ppmd.no_ppmd_abscissa(bha, bit, [(w, k_c)],
+                                       unsprung_mass=SEED_105["unsprung_mass_kg"])[0]
+    return [
+        {"quantity": "sprung_mass_kg", "seed": SEED_105["sprung_mass_kg"],
+         "dfwopt": row["sprung_mass_kg"], "note": f"margin {margin:g} 1/s"},
+        {"quantity": "verified_sprung_mass_kg", "seed": SEED_105["sprung_mass_kg"],
+         "dfwopt": row["verified_sprung_mass_kg"], "note": "lightest of the ladder that passed"},
+        {"quantity": "sprung_stiffness_n_per_m", "seed": SEED_105["sprung_stiffness_n_per_m"],
+         "dfwopt": row["sprung_stiffness_n_per_m"], "note": ""},
+        {"quantity": "sprung_damping_n_s_per_m", "seed": SEED_105["sprung_damping_n_s_per_m"],
+         "dfwopt": row["sprung_damping_n_s_per_m"], "note": ""},
+        {"quantity": "unsprung_mass_kg", "seed": SEED_105["unsprung_mass_kg"],
+         "dfwopt": row["unsprung_mass_kg"], "note": f"margin {margin:g} 1/s"},
+        {"quantity": "unsprung_onset_mass_kg", "seed": SEED_105["unsprung_mass_kg"],
+         "dfwopt": row["unsprung_onset_mass_kg"], "note": "closed form, margin 0"},
+        {"quantity": "seed_sprung_design_abscissa_per_s", "seed": math.nan, "dfwopt": a_seed,
+         "note": "the seed's 17 t / 42.4 MN/m / 0.72 MN s/m in dfwopt's linear model"},
+        {"quantity": "seed_sprung_design_verified", "seed": math.nan,
+         "dfwopt": float(v_seed.passed), "note": _first_failure(v_seed)},
+        {"quantity": "seed_unsprung_49t_abscissa_per_s", "seed": math.nan, "dfwopt": a_unsprung,
+         "note": "bare BHA of 87 + 49 t"},
+    ]
+
+
+def _write_csv(path: Path, rows: list[dict], columns: list[str]) -> None:
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=columns)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r[k] for k in columns})
+
+
+def _plot(path: Path, rows: list[dict]) -> None:
+    s = np.array([r["speed_rpm"] for r in rows])
+    t = lambda k: np.array([r[k] for r in rows], float) / 1e3   # noqa: E731
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    ax.plot(s, t("unsprung_mass_kg"), "s-", color="tab:red", label="unsprung (added collar)")
+    ax.plot(s, t("unsprung_onset_mass_kg"), ":", color="tab:red", label="unsprung, closed form")
+    ax.plot(s, t("sprung_mass_kg"), "o-", color="tab:blue", label="sprung (PPMD), linear minimum")
+    ax.plot(s, t("verified_sprung_mass_kg"), "^--", color="tab:green",
+            label="sprung, lightest verified")
+    ok = np.array([r["verified"] for r in rows], bool)
+    ax.plot(s[ok], t("sprung_mass_kg")[ok], "o", mfc="none", mec="k", ms=10, label="verified")
+    ax.plot([SEED_105["speed_rpm"]] * 2, [SEED_105["unsprung_mass_kg"] / 1e3,
+                                          SEED_105["sprung_mass_kg"] / 1e3], "k*", ms=11,
+            label="seed at 105 rpm (49 t / 17 t)")
+    ax.set_xlabel("top-drive speed [rpm]")
+    ax.set_ylabel("added mass [t]")
+    ax.set_yscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("Minimum added mass to suppress bit-bounce (seed Fig 5.1)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _fmt(x) -> str:
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, float):
+        return "-" if not math.isfinite(x) else f"{x:.4g}"
+    return str(x)
+
+
+def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
+    p = {**DEFAULTS, **params, **(QUICK if quick else {})}
+    drilling = Drilling()
+    k_c = float(p["formation_stiffness_n_per_m"])
+    thresholds = VibrationThresholds()
+    rows = [curve_point(drilling, float(s), k_c, float(p["margin_per_s"]),
+                        n_trials=int(p["n_trials"]), n_ladder=int(p["n_ladder"]),
+                        mass_ratio_bounds=p["mass_ratio_bounds"], seed=int(p["seed"]),
+                        thresholds=thresholds) for s in p["speeds_rpm"]]
+    _write_csv(out_dir / "curve.csv", rows, COLUMNS)
+    ref = min(rows, key=lambda r: abs(r["speed_rpm"] - SEED_105["speed_rpm"]))
+    seed_rows = seed_comparison(drilling, k_c, float(p["margin_per_s"]), ref, thresholds)
+    _write_csv(out_dir / "seed.csv", seed_rows, ["quantity", "seed", "dfwopt", "note"])
+    _plot(out_dir / "min_mass_curve.png", rows)
+    onset = ppmd.linear.onset_speed_rpm(k_c, drilling.bha.mass, drilling.pdc.n_blades)
+    lines = [
+        "# Minimum sprung and unsprung mass vs top-drive speed (seed Fig 5.1)", "",
+        f"PDC bit, k_c = {k_c / 1e6:.4g} MN/m, BHA {drilling.bha.mass / 1e3:.4g} t; required "
+        f"spectral abscissa <= -{p['margin_per_s']:g} 1/s; the bare BHA is stable above "
+        f"rpm* = {onset:.4g} rpm (closed form).", "",
+        "![curve](min_mass_curve.png)", "",
+        "| speed [rpm] | sprung [kg] | k_f [MN/m] | c_f [kN s/m] | verified | lightest verified "
+        "sprung [kg] | unsprung [kg] | unsprung verified | unsprung/sprung |",
+        "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['speed_rpm']:g} | {r['sprung_mass_kg']:.0f} | "
+                     f"{r['sprung_stiffness_n_per_m'] / 1e6:.4g} | "
+                     f"{r['sprung_damping_n_s_per_m'] / 1e3:.4g} | {_fmt(r['verified'])} | "
+                     f"{_fmt(r['verified_sprung_mass_kg'])} | {r['unsprung_mass_kg']:.0f} | "
+                     f"{_fmt(r['unsprung_verified'])} | {_fmt(r['unsprung_to_sprung_ratio'])} |")
+    lines += ["", "## Beside the seed (105 rpm)", "", "| quantity | seed | dfwopt | note |",
+              "|---|---|---|---|"]
+    lines += [f"| {r['quantity']} | {_fmt(r['seed'])} | {_fmt(r['dfwopt'])} | {r['note']} |"
+              for r in seed_rows]
+    fails = {r["sprung_failing_metric"] for r in rows if r["sprung_failing_metric"]}
+    lines += ["", "Failing metrics of the linear-minimum sprung designs: "
+              + ("; ".join(sorted(fails)) if fails else "none") + ".", "",
+              "The seed's numbers came from a coarse search by numerical integration (SPEC.md "
+              "sec 4); dfwopt's sprung minimum is that of the linear delay model, which a "
+              "linearly stable design can meet while a start-up still ends in a bit-bounce "
+              "cycle: the simulation decides (`verified`, `verified_sprung_mass_kg`)."]
+    (out_dir / "report.md").write_text("\n".join(lines) + "\n")
+    r105 = ref
+    return {"n_speeds": len(rows), "margin_per_s": float(p["margin_per_s"]),
+            "onset_speed_rpm": float(onset),
+            "sprung_mass_105_rpm_kg": r105["sprung_mass_kg"],
+            "verified_sprung_mass_105_rpm_kg": r105["verified_sprung_mass_kg"],
+            "unsprung_mass_105_rpm_kg": r105["unsprung_mass_kg"],
+            "seed_sprung_mass_105_rpm_kg": SEED_105["sprung_mass_kg"],
+            "seed_unsprung_mass_105_rpm_kg": SEED_105["unsprung_mass_kg"],
+            "n_verified": sum(r["verified"] for r in rows),
+            "n_unsprung_verified": sum(bool(r["unsprung_verified"]) for r in rows)}
