@@ -50,8 +50,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .. import dde  # noqa: E402
-from ..drillstring.linear import (AXIAL_PPMD_RIGID_MODE, AXIAL_RIGID_MODE, axial_batch,  # noqa: E402
-                                  axial_ppmd_batch, onset_speed_rpm, pdc_model)
+from ..drillstring.linear import (AXIAL_PPMD_RIGID_MODE, AXIAL_RIGID_MODE,  # noqa: E402
+                                  axial_batch, axial_ppmd_batch, onset_speed_rpm, pdc_model)
 from ..drillstring.params import BHA, PPMD, PDCBit, rpm_to_rad_s  # noqa: E402
 from ..drillstring.sim import simulate  # noqa: E402
 from ..recording import atomic_write  # noqa: E402
@@ -429,15 +429,26 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
         for r in ratios) + ". Simulation vs linear + state delay: " + "; ".join(
         f"{_label(r)}: max |deviation| {summ_sd[r][0]:.3f} %, mean {summ_sd[r][1]:+.3f} %"
         for r in ratios) + ".")
+    devs = np.concatenate([dev[r][np.isfinite(dev[r])] for r in ratios])
+    n_negative, n_finite = int((devs < 0).sum()), int(devs.size)
+    shift = 100.0 * (lin[ratios[0]].onset_rpm - lin_sd[ratios[0]].onset_rpm) / \
+        lin[ratios[0]].onset_rpm
     doc.p("Differences from the seed. (1) The seed's 9 % is measured against its FEM "
           "drillstring, which dfwopt does not have; here the reference is the linear model of "
           "the same lumped BHA, so the deviation isolates what the linearisation neglects. "
-          "(2) As the seed reports, the lumped simulation under-predicts the onset relative to "
-          "the Chebyshev (constant-delay) solver: the deviation is negative everywhere. It is "
-          "explained, to within the bisection bracket, by the state-dependent delay: the "
-          "linearised delay couples the bit angle into the depth of cut with gain "
-          "kappa = n (W_0 - W_f)/(2 pi k_c), so the shift falls like 1/k_c (about 1 % at 20 "
-          "MN/m, 0.1 % at 200 MN/m). (3) The seed attributes the growth of its deviation at "
+          + ("(2) As the seed reports, the lumped simulation under-predicts the onset "
+             "relative to the Chebyshev (constant-delay) solver: the deviation is negative at "
+             "every point. " if n_negative == n_finite else
+             f"(2) The seed reports that the lumped simulation under-predicts the onset "
+             f"relative to the Chebyshev solver; here the deviation is negative at "
+             f"{n_negative} of {n_finite} points. ")
+          + "The simulated onset follows the linear model with the state-dependent delay "
+          f"(max |deviation| {max(v[0] for v in summ_sd.values()):.3f} %): the linearised "
+          "delay couples the bit angle into the depth of cut with gain "
+          "kappa = n (W_0 - W_f)/(2 pi k_c), so its shift of the onset falls like 1/k_c "
+          f"({shift[0]:.2f} % at {stiff[0] / 1e6:g} MN/m, {shift[-1]:.2f} % at "
+          f"{stiff[-1] / 1e6:g} MN/m without PPMD). (3) The seed attributes the growth of "
+          "its deviation at "
           "120-160 MN/m to W_f approaching W_0 (its Fig 5.13 lets W_f grow with k_c); in dfwopt "
           f"W_f = {wf / 1e3:.1f} kN at every k_c, so that mechanism is absent, and the deviation "
           "shrinks with k_c instead.")

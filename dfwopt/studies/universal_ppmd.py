@@ -9,8 +9,9 @@ and the amplitude is the half peak-to-peak collar axial velocity over the last `
 ``t_end_s`` run (in mm/s, as the seed's tables). The window is long (40 s of 60 s by default)
 because near the onset the PDC bit *bursts*: the bounce grows, the bit sticks, the released drill
 pipe spins it up above the onset, the vibration dies away and the cycle repeats every 30-40 s
-(e.g. 80 MN/m at 100 rpm), so a 5 s window can land in a quiet phase. Reductions are ``100 (1 - a / a_bare)`` with both amplitudes floored
-at ``amplitude_floor_mm_per_s`` (the seed prints 0.1 mm/s for quiet cases).
+(e.g. 80 MN/m at 100 rpm), so a 5 s window can land in a quiet phase. Reductions are
+``100 (1 - a / a_bare)`` with both amplitudes floored at ``amplitude_floor_mm_per_s`` (the seed
+prints 0.1 mm/s for quiet cases).
 
 Beside each point stands the linear model:
 
@@ -214,6 +215,136 @@ def roller_cone_forced_velocity(bha_mass: float, bit: RollerConeBit, k_c, speed_
 # simulation
 # --------------------------------------------------------------------------------------------
 
+def _cases(kcs, speeds, ratios, sweep_ratios, sweep_k, k_fig, rpm_fig, initials) -> dict:
+    """All simulated operating points as a dict of equal-length arrays: ``kind`` ("table" for
+    Tables 6.1-6.4, "mass_sweep_sprung"/"mass_sweep_unsprung" for Figs 5.33-5.36,
+    "stiffness_sweep_*" for Figs 5.37-5.38), ``k_c`` [N/m], ``speed_rpm``, ``sprung`` and
+    ``unsprung`` (added mass / BHA mass) and ``initial``."""
+    rows = []   # (kind, k_c, speed, sprung, unsprung, initial)
+    for ini in initials:
+        for kc in kcs:
+            for s in speeds:
+                for r in [0.0] + ratios:
+                    rows.append(("table", kc, s, r, 0.0, ini))
+    for r in sweep_ratios:                                   # Figs 5.33/5.34 (and 5.35/5.36)
+        for s in speeds:
+            rows.append(("mass_sweep_sprung", k_fig, s, r, 0.0, initials[0]))
+        if r > 0:                                            # Figs 5.35/5.36: unsprung
+            rows.append(("mass_sweep_unsprung", k_fig, rpm_fig, 0.0, r, initials[0]))
+    for kc in sweep_k:                                       # Figs 5.37/5.38
+        for kind, rs, ru in (("stiffness_sweep_bare", 0.0, 0.0),
+                             ("stiffness_sweep_sprung", 0.15, 0.0),
+                             ("stiffness_sweep_unsprung", 0.0, 0.15)):
+            rows.append((kind, float(kc), rpm_fig, rs, ru, initials[0]))
+    cols = list(zip(*rows))
+    return {"kind": np.array(cols[0]), "k_c": np.array(cols[1], float),
+            "speed_rpm": np.array(cols[2], float), "sprung": np.array(cols[3], float),
+            "unsprung": np.array(cols[4], float), "initial": np.array(cols[5])}
+
+
+def _index(cases, kind, kc=None, s=None, rs=None, ru=None, ini=None) -> int:
+    """Index of the one case of ``kind`` matching the given values."""
+    sel = cases["kind"] == kind
+    for key, v in (("k_c", kc), ("speed_rpm", s), ("sprung", rs), ("unsprung", ru),
+                   ("initial", ini)):
+        if v is not None:
+            sel &= cases[key] == v
+    i = np.flatnonzero(sel)
+    if i.size != 1:
+        raise RuntimeError(f"case lookup: {i.size} matches for {kind, kc, s, rs, ru, ini}")
+    return int(i[0])
+
+
+def _save(fig, path):
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    atomic_write(path, buf.getvalue())
+
+
+def _plot_tables(path, tab, kcs, speeds, ratios, initials, floor):
+    """Tables 6.1-6.4 as amplitude-vs-speed panels (rows: bits, columns: k_c), seed as x."""
+    ini0 = initials[0]
+    fig, axes = plt.subplots(2, len(kcs), figsize=(4.0 * len(kcs), 7.0), squeeze=False,
+                             sharex=True)
+    for row, name in enumerate(BITS):
+        for j, kc in enumerate(kcs):
+            ax = axes[row, j]
+            for c, r in zip(("k", "C0", "C1", "C2", "C3"), [0.0] + ratios):
+                a = [max(tab[(name, ini0, kc, s, r)][0], floor) for s in speeds]
+                ax.semilogy(speeds, a, "-o", color=c, ms=3,
+                            label="no PPMD" if r == 0 else f"PPMD {r:g}")
+                if r == 0 and len(initials) > 1:
+                    a2 = [max(tab[(name, initials[1], kc, s, 0.0)][0], floor) for s in speeds]
+                    ax.semilogy(speeds, a2, ":", color=c, label=f"no PPMD ({initials[1]})")
+                seed = SEED_BARE[name].get(kc)
+                if seed and r == 0:
+                    ax.semilogy(list(seed), list(seed.values()), "kx", label="seed, no PPMD")
+                if seed and r > 0:
+                    sr = [SEED_REDUCTION[name][kc][int(s)].get(r) for s in speeds]
+                    ys = [max(seed[int(s)] * (1 - v / 100), floor) if v is not None else np.nan
+                          for s, v in zip(speeds, sr)]
+                    if np.isfinite(ys).any():
+                        ax.semilogy(speeds, ys, "x", color=c, ms=4,
+                                    label=f"seed, PPMD {r:g}")
+            if name == "roller_cone":
+                fa = [tab[(name, ini0, kc, s, 0.0)][3] for s in speeds]
+                ax.semilogy(speeds, fa, "k--", lw=0.8, label="linear forced, no PPMD")
+            ax.set_title(f"{'PDC' if name == 'pdc' else 'roller cone'}, k_c = {kc / 1e6:g} MN/m",
+                         fontsize=9)
+            ax.grid(alpha=0.3, which="both")
+            if row == 1:
+                ax.set_xlabel("top-drive speed [rpm]")
+            if j == 0:
+                ax.set_ylabel("axial velocity amplitude [mm/s]")
+            ax.legend(fontsize=5.5)
+    fig.suptitle(f"Universal PPMD: seed Tables 6.1-6.4 (x) vs simulation ({ini0} start)",
+                 fontsize=10)
+    _save(fig, path)
+
+
+def _plot_figures(path, amp, cases, speeds, sweep_ratios, sweep_k, k_fig, rpm_fig, floor):
+    """Figs 5.33-5.38: amplitude vs PPMD mass per speed, sprung vs unsprung added mass, and
+    vs formation stiffness with 15 % added mass (rows: PDC, roller cone)."""
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7.0), squeeze=False)
+    for row, name in enumerate(BITS):
+        lab = "PDC" if name == "pdc" else "roller cone"
+        ax = axes[row, 0]                                     # Fig 5.33 / 5.34
+        for s in speeds:
+            a = [max(amp[name][_index(cases, "mass_sweep_sprung", k_fig, s, r)], floor)
+                 for r in sweep_ratios]
+            ax.semilogy(sweep_ratios, a, "-o", ms=3, label=f"{s:g} rpm")
+        ax.set_title(f"Fig {5.33 + 0.01 * row:.2f}: {lab}, k_c {k_fig / 1e6:g} MN/m", fontsize=9)
+        ax.set_xlabel("PPMD mass ratio")
+        ax.set_ylabel("axial velocity amplitude [mm/s]")
+        ax.legend(fontsize=6, ncol=2)
+        ax = axes[row, 1]                                     # Fig 5.35 / 5.36
+        spr = [max(amp[name][_index(cases, "mass_sweep_sprung", k_fig, rpm_fig, r)], floor)
+               for r in sweep_ratios]
+        uns = [max(amp[name][_index(cases, "mass_sweep_unsprung", k_fig, rpm_fig, 0.0, r)
+                             if r > 0 else _index(cases, "mass_sweep_sprung", k_fig, rpm_fig, 0.0)],
+                   floor) for r in sweep_ratios]
+        ax.semilogy(sweep_ratios, spr, "-o", ms=3, label="sprung (PPMD)")
+        ax.semilogy(sweep_ratios, uns, "-s", ms=3, label="unsprung (added collar)")
+        ax.set_title(f"Fig {5.35 + 0.01 * row:.2f}: {lab}, {rpm_fig:g} rpm, "
+                     f"k_c {k_fig / 1e6:g} MN/m", fontsize=9)
+        ax.set_xlabel("added mass / BHA mass")
+        ax.legend(fontsize=7)
+        ax = axes[row, 2]                                     # Fig 5.37 / 5.38
+        for kind, mk, lb in (("stiffness_sweep_bare", "-o", "no added mass"),
+                             ("stiffness_sweep_sprung", "-^", "15 % sprung (PPMD)"),
+                             ("stiffness_sweep_unsprung", "-s", "15 % unsprung")):
+            a = [max(amp[name][_index(cases, kind, float(k), rpm_fig)], floor) for k in sweep_k]
+            ax.semilogy(sweep_k / 1e6, a, mk, ms=3, label=lb)
+        ax.set_title(f"Fig {5.37 + 0.01 * row:.2f}: {lab}, {rpm_fig:g} rpm", fontsize=9)
+        ax.set_xlabel("formation stiffness [MN/m]")
+        ax.legend(fontsize=7)
+        for a_ in axes[row]:
+            a_.grid(alpha=0.3, which="both")
+    _save(fig, path)
+
+
 def _simulate(bha, bit, cases, p, wn, zeta):
     """Amplitudes [mm/s] of the cases (a dict of equal-length arrays) in one batched call."""
     ppmds = [None if r == 0 else PPMD.from_ratios(bha.mass, r, wn, zeta)
@@ -282,38 +413,20 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     bha = BHA()
     bits = {"pdc": PDCBit(), "roller_cone": RollerConeBit()}
 
-    # ---- the cases: tables (kind "table") and figure sweeps (kind "fig5.33"... ) ----------
-    rows = []   # (kind, k_c, speed, sprung, unsprung, initial)
-    for ini in initials:
-        for kc in kcs:
-            for s in speeds:
-                for r in [0.0] + ratios:
-                    rows.append(("table", kc, s, r, 0.0, ini))
-    for r in sweep_ratios:                                   # Figs 5.33/5.34 (and 5.35/5.36)
-        for s in speeds:
-            rows.append(("mass_sweep_sprung", k_fig, s, r, 0.0, initials[0]))
-        if r > 0:                                            # Figs 5.35/5.36: unsprung
-            rows.append(("mass_sweep_unsprung", k_fig, rpm_fig, 0.0, r, initials[0]))
-    for kc in sweep_k:                                       # Figs 5.37/5.38
-        for kind, rs, ru in (("stiffness_sweep_bare", 0.0, 0.0),
-                             ("stiffness_sweep_sprung", 0.15, 0.0),
-                             ("stiffness_sweep_unsprung", 0.0, 0.15)):
-            rows.append((kind, float(kc), rpm_fig, rs, ru, initials[0]))
-    cases = {"kind": np.array([r[0] for r in rows]), "k_c": np.array([r[1] for r in rows]),
-             "speed_rpm": np.array([r[2] for r in rows]), "sprung": np.array([r[3] for r in rows]),
-             "unsprung": np.array([r[4] for r in rows]), "initial": np.array([r[5] for r in rows])}
+    cases = _cases(kcs, speeds, ratios, sweep_ratios, sweep_k, k_fig, rpm_fig, initials)
+    n_cases = cases["kind"].size
 
     amp, lin, forced, t_sim, n_runs, dts = {}, {}, {}, 0.0, 0, {}
     for name, bit in bits.items():
         t0 = time.perf_counter()
         amp[name], res = _simulate(bha, bit, cases, p, wn, zeta)
         t_sim += time.perf_counter() - t0
-        n_runs += len(rows)
+        n_runs += n_cases
         dts[name] = res.dt
         if name == "pdc":
             lin[name] = pdc_abscissa(bha.mass, cases["k_c"], cases["speed_rpm"], cases["sprung"],
                                      cases["unsprung"], wn, zeta, bit.n_blades)
-            forced[name] = np.full(len(rows), np.nan)
+            forced[name] = np.full(n_cases, np.nan)
         else:
             lin[name] = roller_cone_abscissa(bha.mass, cases["k_c"], cases["sprung"],
                                              cases["unsprung"], wn, zeta)
@@ -321,26 +434,15 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
                 bha.mass, bit, cases["k_c"], cases["speed_rpm"], cases["sprung"],
                 cases["unsprung"], wn, zeta)
 
-    def pick(name, kind, kc=None, s=None, rs=None, ru=None, ini=None):
-        sel = cases["kind"] == kind
-        for key, v in (("k_c", kc), ("speed_rpm", s), ("sprung", rs), ("unsprung", ru),
-                       ("initial", ini)):
-            if v is not None:
-                sel &= (cases[key] == v)
-        i = np.flatnonzero(sel)
-        if i.size != 1:
-            raise RuntimeError(f"case lookup: {i.size} matches for {kind, kc, s, rs, ru, ini}")
-        return int(i[0])
-
     # ---- tables.csv ----------------------------------------------------------------------
     table_rows, tab = [], {}   # tab[(bit, ini, kc, s, r)] = (amp, reduction, abscissa, forced)
     for name in BITS:
         for ini in initials:
             for kc in kcs:
                 for s in speeds:
-                    ib = pick(name, "table", kc, s, 0.0, ini=ini)
+                    ib = _index(cases, "table", kc, s, 0.0, ini=ini)
                     for r in [0.0] + ratios:
-                        i = pick(name, "table", kc, s, r, ini=ini)
+                        i = _index(cases, "table", kc, s, r, ini=ini)
                         red = _reduction(amp[name][i], amp[name][ib], floor)
                         tab[(name, ini, kc, s, r)] = (amp[name][i], red, lin[name][i],
                                                       forced[name][i])
@@ -370,90 +472,10 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
          "unsprung_mass_ratio", "initial", "amplitude_mm_per_s", "linear_abscissa_per_s",
          "linear_forced_amplitude_mm_per_s"], sweep_rows))
 
-    # ---- tables.png: Tables 6.1-6.4 -------------------------------------------------------
     ini0 = initials[0]
-    fig, axes = plt.subplots(2, len(kcs), figsize=(4.0 * len(kcs), 7.0), squeeze=False,
-                             sharex=True)
-    for row, name in enumerate(BITS):
-        for j, kc in enumerate(kcs):
-            ax = axes[row, j]
-            for c, r in zip(("k", "C0", "C1", "C2", "C3"), [0.0] + ratios):
-                a = [max(tab[(name, ini0, kc, s, r)][0], floor) for s in speeds]
-                ax.semilogy(speeds, a, "-o", color=c, ms=3,
-                            label="no PPMD" if r == 0 else f"PPMD {r:g}")
-                if r == 0 and len(initials) > 1:
-                    a2 = [max(tab[(name, initials[1], kc, s, 0.0)][0], floor) for s in speeds]
-                    ax.semilogy(speeds, a2, ":", color=c, label=f"no PPMD ({initials[1]})")
-                seed = SEED_BARE[name].get(kc)
-                if seed and r == 0:
-                    ax.semilogy(list(seed), list(seed.values()), "kx", label="seed, no PPMD")
-                if seed and r > 0:
-                    sr = [SEED_REDUCTION[name][kc][int(s)].get(r) for s in speeds]
-                    ys = [max(seed[int(s)] * (1 - v / 100), floor) if v is not None else np.nan
-                          for s, v in zip(speeds, sr)]
-                    if np.isfinite(ys).any():
-                        ax.semilogy(speeds, ys, "x", color=c, ms=4,
-                                    label=f"seed, PPMD {r:g}")
-            if name == "roller_cone":
-                fa = [tab[(name, ini0, kc, s, 0.0)][3] for s in speeds]
-                ax.semilogy(speeds, fa, "k--", lw=0.8, label="linear forced, no PPMD")
-            ax.set_title(f"{'PDC' if name == 'pdc' else 'roller cone'}, k_c = {kc / 1e6:g} MN/m",
-                         fontsize=9)
-            ax.grid(alpha=0.3, which="both")
-            if row == 1:
-                ax.set_xlabel("top-drive speed [rpm]")
-            if j == 0:
-                ax.set_ylabel("axial velocity amplitude [mm/s]")
-            ax.legend(fontsize=5.5)
-    fig.suptitle("Universal PPMD (30 rad/s, damping ratio 0.3): seed Tables 6.1-6.4 "
-                 f"(x) vs simulation ({ini0} start)", fontsize=10)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write(out_dir / "tables.png", buf.getvalue())
-
-    # ---- figures.png: Figs 5.33-5.38 -------------------------------------------------------
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7.0), squeeze=False)
-    for row, name in enumerate(BITS):
-        lab = "PDC" if name == "pdc" else "roller cone"
-        ax = axes[row, 0]                                     # Fig 5.33 / 5.34
-        for s in speeds:
-            a = [max(amp[name][pick(name, "mass_sweep_sprung", k_fig, s, r)], floor)
-                 for r in sweep_ratios]
-            ax.semilogy(sweep_ratios, a, "-o", ms=3, label=f"{s:g} rpm")
-        ax.set_title(f"Fig {5.33 + 0.01 * row:.2f}: {lab}, k_c {k_fig / 1e6:g} MN/m", fontsize=9)
-        ax.set_xlabel("PPMD mass ratio")
-        ax.set_ylabel("axial velocity amplitude [mm/s]")
-        ax.legend(fontsize=6, ncol=2)
-        ax = axes[row, 1]                                     # Fig 5.35 / 5.36
-        spr = [max(amp[name][pick(name, "mass_sweep_sprung", k_fig, rpm_fig, r)], floor)
-               for r in sweep_ratios]
-        uns = [max(amp[name][pick(name, "mass_sweep_unsprung", k_fig, rpm_fig, 0.0, r)
-                             if r > 0 else pick(name, "mass_sweep_sprung", k_fig, rpm_fig, 0.0)],
-                   floor) for r in sweep_ratios]
-        ax.semilogy(sweep_ratios, spr, "-o", ms=3, label="sprung (PPMD)")
-        ax.semilogy(sweep_ratios, uns, "-s", ms=3, label="unsprung (added collar)")
-        ax.set_title(f"Fig {5.35 + 0.01 * row:.2f}: {lab}, {rpm_fig:g} rpm, "
-                     f"k_c {k_fig / 1e6:g} MN/m", fontsize=9)
-        ax.set_xlabel("added mass / BHA mass")
-        ax.legend(fontsize=7)
-        ax = axes[row, 2]                                     # Fig 5.37 / 5.38
-        for kind, mk, lb in (("stiffness_sweep_bare", "-o", "no added mass"),
-                             ("stiffness_sweep_sprung", "-^", "15 % sprung (PPMD)"),
-                             ("stiffness_sweep_unsprung", "-s", "15 % unsprung")):
-            a = [max(amp[name][pick(name, kind, float(k), rpm_fig)], floor) for k in sweep_k]
-            ax.semilogy(sweep_k / 1e6, a, mk, ms=3, label=lb)
-        ax.set_title(f"Fig {5.37 + 0.01 * row:.2f}: {lab}, {rpm_fig:g} rpm", fontsize=9)
-        ax.set_xlabel("formation stiffness [MN/m]")
-        ax.legend(fontsize=7)
-        for a_ in axes[row]:
-            a_.grid(alpha=0.3, which="both")
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write(out_dir / "figures.png", buf.getvalue())
+    _plot_tables(out_dir / "tables.png", tab, kcs, speeds, ratios, initials, floor)
+    _plot_figures(out_dir / "figures.png", amp, cases, speeds, sweep_ratios, sweep_k, k_fig,
+                  rpm_fig, floor)
 
     # ---- report ----------------------------------------------------------------------------
     doc = Doc("Universal PPMD over speeds, formations and bits (seed Figs 5.33-5.38, "
@@ -576,8 +598,8 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
           + ", ".join(f"{v:.1f}" for v in free.values()) + " mm/s at "
           + ", ".join(f"{kc / 1e6:g}" for kc in kcs) + " MN/m, which with the forced part "
           "reproduces the size and the k_c trend of the seed's Table 6.3 (55-85 mm/s, falling "
-          "with k_c); so the seed's roller-cone runs evidently started from rest, and its 70-98 "
-          "% reductions (Table 6.4) measure chiefly the damping of that free vibration. "
+          "with k_c); so the seed's roller-cone runs were probably started from rest, and its "
+          "70-98 % reductions (Table 6.4) measure chiefly the damping of that free vibration. "
           "dfwopt's mean roller-cone reductions: "
           + "; ".join(f"`{i}`: {fmt_red(red['roller_cone'][i])}" for i in initials)
           + f" (seed Table 6.4: {fmt_red(seed_red['roller_cone'])}). That the seed's reduction "
