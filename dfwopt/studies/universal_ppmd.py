@@ -605,12 +605,15 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
           + f" (seed Table 6.4: {fmt_red(seed_red['roller_cone'])}). That the seed's reduction "
           "grows with the mass ratio and with k_c, while dfwopt's hardly changes, is not "
           "explained by this model: once the free vibration is damped, the remaining forced "
-          "response barely depends on the PPMD mass (a 4.8 Hz absorber far above the 1-2.3 Hz "
-          "forcing).")
+          f"response barely depends on the PPMD mass (a {wn / (2 * np.pi):.1f} Hz absorber "
+          f"above the {rc.surface_lobes * min(speeds) / 60:.1f}-"
+          f"{rc.surface_lobes * max(speeds) / 60:.1f} Hz forcing).")
+    a67 = float(pdc_abscissa(bha.mass, 67.2e6, 80.0, 0.15, 0.0, wn, zeta,
+                             bits["pdc"].n_blades)[0])
     doc.p("SPEC.md sec 4: the seed's claim that the 15 % PPMD stabilises k_c = 67 MN/m at 80 rpm "
-          "is not reproduced by the linear model (small positive abscissa); in the same way "
-          "the table points just below the onset stay unstable here. Numbers are reported as "
-          "the model gives them, not tuned to the seed's sentences.")
+          f"is not reproduced by the linear model (abscissa {a67:+.3f} 1/s there); in the same "
+          "way the table points just below the onset stay unstable here. Numbers are reported "
+          "as the model gives them, not tuned to the seed's sentences.")
     atomic_write(out_dir / "report.md", doc.to_markdown())
 
     def _j(v):
