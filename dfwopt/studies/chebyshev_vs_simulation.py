@@ -40,7 +40,7 @@ from __future__ import annotations
 import csv
 import io
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import matplotlib
@@ -452,6 +452,18 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
           "120-160 MN/m to W_f approaching W_0 (its Fig 5.13 lets W_f grow with k_c); in dfwopt "
           f"W_f = {wf / 1e3:.1f} kN at every k_c, so that mechanism is absent, and the deviation "
           "shrinks with k_c instead.")
+    w0_alt = 120e3
+    bha_alt = replace(bha, static_load=w0_alt)
+    sd_alt = linear_onset_rpm(stiff, bha_alt, bit, ratios[0], wn, zeta, state_delay=True)
+    shift_alt = 100.0 * (lin[ratios[0]].onset_rpm - sd_alt.onset_rpm) / lin[ratios[0]].onset_rpm
+    doc.p(f"The seed's Figs 5.14-5.15 raise W_0 to {w0_alt / 1e3:g} kN and report a smaller "
+          "deviation. In this model the constant-delay onset does not depend on W_0 at all, "
+          "and the state-delay shift grows with W_0 - W_f: at "
+          f"{w0_alt / 1e3:g} kN the linear state-delay model puts the onset {shift_alt[0]:.2f} % "
+          f"({stiff[0] / 1e6:g} MN/m) to {shift_alt[-1]:.2f} % ({stiff[-1] / 1e6:g} MN/m) below "
+          f"the constant-delay one, against {shift[0]:.2f} % to {shift[-1]:.2f} % at "
+          f"{bha.static_load / 1e3:g} kN (linear prediction; the simulation is run at "
+          f"{bha.static_load / 1e3:g} kN only).")
     if 0.0 in lin:
         err = float(np.nanmax(np.abs(lin[0.0].onset_rpm - closed)))
         doc.p(f"Without PPMD the linear onset equals the closed form rpm* = 60/(n pi) "
