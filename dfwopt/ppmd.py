@@ -495,7 +495,7 @@ def min_mass_design(spec: PPMDSpec, drilling: Drilling, start: dict, points: np.
 
 def search_ppmd(spec: PPMDSpec, drilling: Drilling, *, storage: str | None,
                 seed: int = 0, quick: bool = False, progress: bool = True,
-                in_memory: bool = False) -> SearchOutcome:
+                in_memory: bool = False, require_margin: bool = True) -> SearchOutcome:
     """Run (or resume) the search of ``spec`` and rank its candidates; no verification.
 
     Parameters
@@ -513,6 +513,9 @@ def search_ppmd(spec: PPMDSpec, drilling: Drilling, *, storage: str | None,
         tqdm bar on stderr.
     in_memory : bool
         Keep the study in memory (parameter studies that run many short searches).
+    require_margin : bool
+        robust: raise InfeasibleError when the best design misses the margin (default);
+        False: return it anyway (parameter studies mapping where the margin is lost).
 
     Raises
     ------
@@ -540,7 +543,7 @@ def search_ppmd(spec: PPMDSpec, drilling: Drilling, *, storage: str | None,
                                 target=_target(spec, quick), batch=_batch(spec),
                                 progress=progress, desc=f"ppmd {spec.kind}")
         trials = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
-    cands, front = _rank(spec, drilling, points, study, trials)
+    cands, front = _rank(spec, drilling, points, study, trials, require_margin)
     return SearchOutcome(spec.kind, points, tuple(cands), tuple(front), bare, name, shown,
                          len(trials), ran)
 
@@ -588,7 +591,7 @@ MASS_LADDER = 1.25
 DISTINCT_LOG = 0.1
 
 
-def _rank(spec, drilling, points, study, trials):
+def _rank(spec, drilling, points, study, trials, require_margin=True):
     """Candidates best first (``n_verify`` of them, distinct), and the pareto front.
 
     min_mass: the refined lightest design, then a ladder of heavier re-tuned ones. robust: the
@@ -633,14 +636,14 @@ def _rank(spec, drilling, points, study, trials):
         chosen = [(None, x)]
         for t in ordered:
             x = np.log(list(t.params.values()))
-            if t.value <= -spec.margin and all(np.abs(x - c).max() >= DISTINCT_LOG
-                                               for _, c in chosen):
+            meets = t.value <= -spec.margin or not require_margin
+            if meets and all(np.abs(x - c).max() >= DISTINCT_LOG for _, c in chosen):
                 chosen.append((t, x))
             if len(chosen) == k:
                 break
         cands += [_candidate(spec, drilling, points, _design(spec, bha, t.params),
                              f"trial {t.number}") for t, _ in chosen[1:]]
-        if cands[0].worst_abscissa > -spec.margin:
+        if require_margin and cands[0].worst_abscissa > -spec.margin:
             raise InfeasibleError("ppmd", [_envelope_violation(spec, cands[0].worst_abscissa,
                                                                spec.mass_budget_ratio)])
         return cands, []

@@ -13,8 +13,10 @@ At each speed (65-130 rpm, PDC bit, k_c = 134.4 MN/m, Table 5.1's 87 t BHA):
 Each design is then simulated by the nonlinear model (:func:`dfwopt.drillstring.verify.
 verify_candidates`: a small kick from steady drilling and a start-up from rest). A linearly
 stable design can still sustain a large bit-bounce cycle after a start-up (the model is
-bistable near the onset), so behind the lightest sprung design a ladder of heavier re-tuned
-ones is simulated too and ``verified_sprung_mass_kg`` is the lightest of them that passed.
+bistable near the onset), so behind the lightest sprung design a ladder of heavier ones (mass
+x1.25 per step, each with a small grid of tunings around the lightest one's, all meeting the
+margin) is simulated in the same batch and ``verified_sprung_mass_kg`` is the lightest of them
+that passed (the seed searched by numerical integration alone, hence its heavier 17 t).
 
 Outputs: ``curve.csv`` (speed_rpm, sprung_mass_kg, sprung_stiffness_n_per_m,
 sprung_damping_n_s_per_m, unsprung_mass_kg, verified, then the extra columns), ``seed.csv``
@@ -41,14 +43,16 @@ SEED_105 = {"speed_rpm": 105.0, "unsprung_mass_kg": 49e3, "sprung_mass_kg": 17e3
             "sprung_stiffness_n_per_m": 42.4e6, "sprung_damping_n_s_per_m": 0.72e6}
 
 DEFAULTS = dict(speeds_rpm=list(range(65, 131, 5)), formation_stiffness_n_per_m=134.4e6,
-                margin_per_s=0.1, n_trials=60, n_ladder=6, mass_ratio_bounds=[1e-4, 1.0],
+                margin_per_s=0.1, n_trials=60, n_ladder=12, mass_ratio_bounds=[1e-4, 1.0],
                 seed=0)
-QUICK = dict(speeds_rpm=[65, 85, 105, 125], n_trials=30, n_ladder=3)
+QUICK = dict(speeds_rpm=[65, 85, 105, 125], n_trials=30, n_ladder=4)
 
 COLUMNS = ["speed_rpm", "sprung_mass_kg", "sprung_stiffness_n_per_m", "sprung_damping_n_s_per_m",
            "unsprung_mass_kg", "verified", "sprung_abscissa_per_s", "sprung_failing_metric",
-           "verified_sprung_mass_kg", "unsprung_onset_mass_kg", "unsprung_verified",
-           "unsprung_failing_metric", "unsprung_to_sprung_ratio"]
+           "verified_sprung_mass_kg", "verified_sprung_stiffness_n_per_m",
+           "verified_sprung_damping_n_s_per_m", "n_sprung_simulated", "unsprung_onset_mass_kg",
+           "unsprung_verified", "unsprung_failing_metric", "unsprung_to_sprung_ratio"]
+LADDER_STEP = 1.25
 
 
 def _first_failure(verdict) -> str:
@@ -61,23 +65,46 @@ def _first_failure(verdict) -> str:
     return f"{c.name.split(' @')[0]} [{c.scenario}] = {c.value:.3g} (limit {c.limit:.3g})"
 
 
+def ladder(bha, lightest: PPMD, n_masses: int, max_ratio: float) -> list[PPMD]:
+    """Heavier alternatives to the lightest linear design: mass ratios x1.25 per step, each with
+    a small grid of tunings around the lightest one's (natural frequency x1-1.3, damping ratio
+    x1-3), since the tuning that best survives a large bit-bounce cycle is not the linear one."""
+    r = ppmd._ratios(bha, lightest)
+    out = []
+    for i in range(n_masses):
+        mu = min(r["mass_ratio"] * LADDER_STEP ** i, max_ratio)
+        for fw in (1.0, 1.1, 1.2, 1.3):
+            for fz in (1.0, 1.5, 2.0, 3.0):
+                if i == 0 and fw == fz == 1.0:
+                    continue
+                out.append(ppmd.ppmd_from_ratios(bha, mu, fw * r["natural_frequency_rad_s"],
+                                                 fz * r["damping_ratio"]))
+        if mu >= max_ratio:
+            break
+    return out
+
+
 def curve_point(drilling: Drilling, speed_rpm: float, k_c: float, margin: float, *,
                 n_trials: int, n_ladder: int, mass_ratio_bounds, seed: int,
                 thresholds: VibrationThresholds) -> dict:
     """One row of curve.csv: the sprung and unsprung minimum masses at one speed, verified."""
     bha, bit = drilling.bha, drilling.pdc
     w = rpm_to_rad_s(speed_rpm)
-    spec = ppmd.PPMDSpec(kind="min_mass", speed=w, formation_stiffness=k_c, margin=margin,
-                         n_trials=n_trials, n_verify=n_ladder,
-                         mass_ratio=tuple(mass_ratio_bounds))
-    found = ppmd.search_ppmd(spec, drilling, storage=None, in_memory=True, seed=seed,
-                             progress=False)
-    ladder = list(found.candidates)
     point = [(w, k_c)]
-    verdicts = verify_candidates(bha, bit, [c.ppmd for c in ladder], point, thresholds,
-                                 names=[c.name() for c in ladder])
-    best, v0 = ladder[0], verdicts[0]
-    passed = [c for c, v in zip(ladder, verdicts) if v.passed]
+    spec = ppmd.PPMDSpec(kind="min_mass", speed=w, formation_stiffness=k_c, margin=margin,
+                         n_trials=n_trials, n_verify=1, mass_ratio=tuple(mass_ratio_bounds))
+    best = ppmd.search_ppmd(spec, drilling, storage=None, in_memory=True, seed=seed,
+                            progress=False).candidates[0]
+    cands = [best.ppmd]
+    if best.ppmd is not None:
+        alt = ladder(bha, best.ppmd, n_ladder, float(mass_ratio_bounds[1]))
+        a = ppmd.abscissa_table(bha, bit, alt, point)[:, 0]
+        cands += sorted((d for d, ai in zip(alt, a) if ai <= -margin), key=lambda d: d.mass)
+    verdicts = verify_candidates(bha, bit, cands, point, thresholds,
+                                 names=[f"candidate {i}" for i in range(len(cands))])
+    v0 = verdicts[0]
+    passed = [c for c, v in zip(cands, verdicts) if v.passed]
+    ok = passed[0] if passed else None
     added = ppmd.unsprung_added_mass(bha, bit, w, k_c, margin)
     row = {"speed_rpm": speed_rpm,
            "sprung_mass_kg": 0.0 if best.ppmd is None else best.ppmd.mass,
@@ -86,8 +113,12 @@ def curve_point(drilling: Drilling, speed_rpm: float, k_c: float, margin: float,
            "unsprung_mass_kg": added, "verified": v0.passed,
            "sprung_abscissa_per_s": best.worst_abscissa,
            "sprung_failing_metric": _first_failure(v0),
-           "verified_sprung_mass_kg": (passed[0].ppmd.mass if passed[0].ppmd else 0.0)
-           if passed else math.nan,
+           "verified_sprung_mass_kg": math.nan if not passed else (ok.mass if ok else 0.0),
+           "verified_sprung_stiffness_n_per_m": math.nan if not passed else (
+               ok.stiffness if ok else 0.0),
+           "verified_sprung_damping_n_s_per_m": math.nan if not passed else (
+               ok.damping if ok else 0.0),
+           "n_sprung_simulated": len(cands),
            "unsprung_onset_mass_kg": max(0.0, ppmd.unsprung_onset_mass(k_c, w, bit.n_blades)
                                          - bha.mass)}
     if math.isfinite(added):
@@ -120,6 +151,12 @@ def seed_comparison(drilling: Drilling, k_c: float, margin: float, row: dict,
          "dfwopt": row["sprung_mass_kg"], "note": f"margin {margin:g} 1/s"},
         {"quantity": "verified_sprung_mass_kg", "seed": SEED_105["sprung_mass_kg"],
          "dfwopt": row["verified_sprung_mass_kg"], "note": "lightest of the ladder that passed"},
+        {"quantity": "verified_sprung_stiffness_n_per_m",
+         "seed": SEED_105["sprung_stiffness_n_per_m"],
+         "dfwopt": row["verified_sprung_stiffness_n_per_m"], "note": ""},
+        {"quantity": "verified_sprung_damping_n_s_per_m",
+         "seed": SEED_105["sprung_damping_n_s_per_m"],
+         "dfwopt": row["verified_sprung_damping_n_s_per_m"], "note": ""},
         {"quantity": "sprung_stiffness_n_per_m", "seed": SEED_105["sprung_stiffness_n_per_m"],
          "dfwopt": row["sprung_stiffness_n_per_m"], "note": ""},
         {"quantity": "sprung_damping_n_s_per_m", "seed": SEED_105["sprung_damping_n_s_per_m"],

@@ -1,0 +1,93 @@
+"""Benchmark: optuna trials per second of the PPMD robust search, production objective vs a plain
+per-point eigenvalue objective, measured in the same run.
+
+* production: :func:`dfwopt.ppmd.abscissa_table`: every envelope point of a trial in one call of
+  :func:`dfwopt.dde.spectral_abscissa_batch` (degree N per point from the bound on unstable
+  roots, rightmost roots refined by Newton, the rigid root removed by its eigenvector);
+* plain: for each point, build the N = 20 Chebyshev matrix A_N (SPEC.md sec 3.4) with numpy,
+  ``numpy.linalg.eigvals`` it, drop the eigenvalue nearest 0 (the rigid root), take the max
+  real part.
+
+Both run the same TPE search (same seed, in-memory storage) on the flywheel envelope
+100-140 rpm x 80-120 MN/m (4 x 4 grid), mass ratio 0.15. Run: ``python benchmarks/bench_ppmd.py
+[n_trials]``.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import numpy as np
+import optuna
+
+from dfwopt import ppmd, search
+from dfwopt.drillstring import Drilling, rpm_to_rad_s
+
+
+def cheb(N):
+    x = np.cos(np.pi * np.arange(N + 1) / N)
+    c = np.r_[2.0, np.ones(N - 1), 2.0] * (-1.0) ** np.arange(N + 1)
+    X = np.tile(x, (N + 1, 1)).T
+    D = np.outer(c, 1 / c) / (X - X.T + np.eye(N + 1))
+    return D - np.diag(D.sum(axis=1))
+
+
+def plain_abscissa(m, k_c, tau, p, N=20, _D=cheb(20)):
+    """Per point: the axial BHA + PPMD model, A_N of degree N, numpy eigvals."""
+    mf, kf, cf = p.mass, p.stiffness, p.damping
+    A0 = np.array([[0, 1, 0, 0], [-(k_c + kf) / m, -cf / m, kf / m, cf / m],
+                   [0, 0, 0, 1], [kf / mf, cf / mf, -kf / mf, -cf / mf]])
+    big = np.kron(_D * (2 / tau), np.eye(4))
+    big[:4, :] = 0.0
+    big[:4, :4] = A0
+    big[1, -4] = k_c / m                       # A1: only the depth of cut is delayed
+    ev = np.linalg.eigvals(big)
+    return np.delete(ev, np.argmin(np.abs(ev))).real.max()
+
+
+def main(n_trials: int = 100) -> None:
+    d = Drilling()
+    bha, bit = d.bha, d.pdc
+    spec = ppmd.PPMDSpec(kind="robust", n_trials=n_trials, envelope_grid=(4, 4))
+    pts = ppmd.envelope_points(spec.speed_range, spec.formation_stiffness_range, (4, 4))
+    taus = 2 * np.pi / (bit.n_blades * pts[:, 0])
+    production = ppmd._evaluator(spec, d, pts)
+
+    def plain(param_list):
+        out = []
+        for q in param_list:
+            p = ppmd._design(spec, bha, q)
+            out.append(([max(plain_abscissa(bha.mass, kc, t, p) for (_, kc), t in
+                             zip(pts, taus))], None))
+        return out
+
+    rates, best = {}, {}
+    for name, objective in (("production", production), ("plain", plain)):
+        with search.quiet_optuna():
+            study = search.open_study(name, optuna.storages.InMemoryStorage(),
+                                      directions=["minimize"], problem={"bench": name})
+            study.sampler = ppmd._sampler(spec, seed=0)
+            t0 = time.perf_counter()
+            search.run_trials(study, ppmd._space(spec), objective, n_trials=n_trials,
+                              progress=False)
+            rates[name] = n_trials / (time.perf_counter() - t0)
+            best[name] = study.best_value
+    designs = [ppmd.ppmd_from_ratios(bha, 0.15, w, z) for w in (35.0, 50.0, 70.0)
+               for z in (0.1, 0.3)]
+    a = ppmd.abscissa_table(bha, bit, designs, pts)
+    b = np.array([[plain_abscissa(bha.mass, kc, t, p) for (_, kc), t in zip(pts, taus)]
+                  for p in designs])
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"robust PPMD search, {len(pts)} envelope points per trial, {n_trials} TPE trials "
+          f"(load average {load:.2f}, OPENBLAS_NUM_THREADS="
+          f"{os.environ.get('OPENBLAS_NUM_THREADS', 'unset')})")
+    for name in rates:
+        print(f"  {name:10s}: {rates[name]:8.2f} trials/s   best worst-case abscissa "
+              f"{best[name]:+.4f} 1/s")
+    print(f"  ratio production/plain: {rates['production'] / rates['plain']:.2f}")
+    print(f"  objectives agree to {np.abs(a - b).max():.2e} 1/s on {a.size} (design, point) pairs")
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 100)

@@ -1,0 +1,169 @@
+"""Study: how far a drilling envelope can grow for a PPMD of given mass, designed (robust search)
+against the seed's "universal" tuning (sec 5.2: 30 rad/s, damping ratio 0.3).
+
+The envelope is ``[min speed, max speed] x [k_c low, k_c high]``; it grows by lowering its
+minimum speed (low speed is where bit-bounce lives: the blade delay grows). For each mass ratio
+and minimum speed a ``robust`` search (:func:`dfwopt.ppmd.search_ppmd`: TPE on the worst
+spectral abscissa over the envelope grid, then a Nelder-Mead polish) designs the tuning, and
+the universal tuning is evaluated on the same grid. "Reach" is the lowest minimum speed whose
+worst abscissa meets ``-margin``. The designed PPMD of each mass ratio at its reach is
+simulated at the envelope's corners and worst point (nonlinear model, both scenarios).
+
+Outputs: ``envelope.csv``, ``reach.csv``, ``robust_envelope.png``, ``report.md``.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .. import ppmd  # noqa: E402
+from ..drillstring.params import Drilling, rpm_to_rad_s  # noqa: E402
+from ..drillstring.verify import VibrationThresholds, verify_candidates  # noqa: E402
+from .min_mass_curve import _first_failure  # noqa: E402
+
+DEFAULTS = dict(mass_ratios=[0.1, 0.15, 0.2, 0.25, 0.3],
+                min_speeds_rpm=[120, 110, 100, 90, 80, 70], max_speed_rpm=140.0,
+                formation_stiffness_range_n_per_m=[80e6, 120e6], grid=[3, 3],
+                margin_per_s=0.5, n_trials=30, universal_frequency_rad_s=30.0,
+                universal_damping_ratio=0.3, seed=0)
+QUICK = dict(mass_ratios=[0.1, 0.2, 0.3], min_speeds_rpm=[120, 100, 80], n_trials=20)
+
+ENVELOPE_COLUMNS = ["mass_ratio", "mass_kg", "min_speed_rpm", "max_speed_rpm",
+                    "formation_stiffness_min_n_per_m", "formation_stiffness_max_n_per_m",
+                    "designed_natural_frequency_rad_s", "designed_damping_ratio",
+                    "designed_worst_abscissa_per_s", "universal_worst_abscissa_per_s",
+                    "no_ppmd_worst_abscissa_per_s", "designed_meets_margin",
+                    "universal_meets_margin"]
+
+
+def envelope_row(drilling: Drilling, mu: float, s_lo: float, p: dict) -> tuple[dict, object]:
+    """Designed vs universal worst abscissa over one envelope; also the designed candidate."""
+    bha, bit = drilling.bha, drilling.pdc
+    kr = tuple(float(x) for x in p["formation_stiffness_range_n_per_m"])
+    sr = (rpm_to_rad_s(float(s_lo)), rpm_to_rad_s(float(p["max_speed_rpm"])))
+    spec = ppmd.PPMDSpec(kind="robust", mass_budget_ratio=mu, speed_range=sr,
+                         formation_stiffness_range=kr, envelope_grid=tuple(p["grid"]),
+                         margin=float(p["margin_per_s"]), n_trials=int(p["n_trials"]),
+                         n_verify=1)
+    pts = ppmd.envelope_points(sr, kr, tuple(p["grid"]))
+    universal = ppmd.ppmd_from_ratios(bha, mu, float(p["universal_frequency_rad_s"]),
+                                      float(p["universal_damping_ratio"]))
+    cand = ppmd.search_ppmd(spec, drilling, storage=None, in_memory=True, seed=int(p["seed"]),
+                            progress=False, require_margin=False).candidates[0]
+    designed, a_des = cand.ppmd, cand.worst_abscissa
+    table = ppmd.abscissa_table(bha, bit, [universal, None], pts).max(axis=1)
+    r = ppmd._ratios(bha, designed)
+    margin = float(p["margin_per_s"])
+    row = {"mass_ratio": mu, "mass_kg": designed.mass, "min_speed_rpm": float(s_lo),
+           "max_speed_rpm": float(p["max_speed_rpm"]),
+           "formation_stiffness_min_n_per_m": kr[0], "formation_stiffness_max_n_per_m": kr[1],
+           "designed_natural_frequency_rad_s": r["natural_frequency_rad_s"],
+           "designed_damping_ratio": r["damping_ratio"],
+           "designed_worst_abscissa_per_s": a_des,
+           "universal_worst_abscissa_per_s": float(table[0]),
+           "no_ppmd_worst_abscissa_per_s": float(table[1]),
+           "designed_meets_margin": bool(a_des <= -margin),
+           "universal_meets_margin": bool(table[0] <= -margin)}
+    return row, cand
+
+
+def _reach(rows, key) -> float:
+    ok = [r["min_speed_rpm"] for r in rows if r[key]]
+    return min(ok) if ok else math.nan
+
+
+def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
+    p = {**DEFAULTS, **params, **(QUICK if quick else {})}
+    drilling = Drilling()
+    bha, bit = drilling.bha, drilling.pdc
+    rows, reach = [], []
+    thresholds = VibrationThresholds()
+    for mu in p["mass_ratios"]:
+        mine, cands = [], {}
+        for s_lo in sorted(p["min_speeds_rpm"], reverse=True):
+            row, cand = envelope_row(drilling, float(mu), float(s_lo), p)
+            mine.append(row)
+            cands[float(s_lo)] = cand
+        rows += mine
+        lo_d, lo_u = _reach(mine, "designed_meets_margin"), _reach(mine, "universal_meets_margin")
+        entry = {"mass_ratio": float(mu), "designed_reach_min_speed_rpm": lo_d,
+                 "universal_reach_min_speed_rpm": lo_u, "verified": False,
+                 "failing_metric": "no envelope meets the margin"}
+        if math.isfinite(lo_d):
+            c = cands[lo_d]
+            (s0, s1) = rpm_to_rad_s(lo_d), rpm_to_rad_s(float(p["max_speed_rpm"]))
+            (k0, k1) = p["formation_stiffness_range_n_per_m"]
+            pts = [(s0, k0), (s0, k1), (s1, k0), (s1, k1), c.worst_point]
+            (v,) = verify_candidates(bha, bit, [c.ppmd], pts, thresholds, names=[c.name()])
+            entry.update(verified=v.passed, failing_metric=_first_failure(v),
+                         natural_frequency_rad_s=ppmd._ratios(bha, c.ppmd)[
+                             "natural_frequency_rad_s"],
+                         damping_ratio=ppmd._ratios(bha, c.ppmd)["damping_ratio"])
+        reach.append(entry)
+    with (out_dir / "envelope.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=ENVELOPE_COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    rcols = ["mass_ratio", "designed_reach_min_speed_rpm", "universal_reach_min_speed_rpm",
+             "natural_frequency_rad_s", "damping_ratio", "verified", "failing_metric"]
+    with (out_dir / "reach.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=rcols, restval=math.nan)
+        w.writeheader()
+        w.writerows(reach)
+    _plot(out_dir / "robust_envelope.png", rows, float(p["margin_per_s"]))
+    kr = p["formation_stiffness_range_n_per_m"]
+    lines = ["# How far the envelope grows: designed vs universal PPMD", "",
+             f"Envelope [min speed, {p['max_speed_rpm']:g} rpm] x [{kr[0] / 1e6:g}, "
+             f"{kr[1] / 1e6:g}] MN/m, grid {p['grid'][0]} x {p['grid'][1]}; required worst "
+             f"abscissa <= -{p['margin_per_s']:g} 1/s. Universal tuning: "
+             f"{p['universal_frequency_rad_s']:g} rad/s, damping ratio "
+             f"{p['universal_damping_ratio']:g} (seed sec 5.2).", "",
+             "![envelope](robust_envelope.png)", "",
+             "| mass ratio | reach, designed [rpm] | reach, universal [rpm] | designed tuning "
+             "| simulation at the designed reach |", "|---|---|---|---|---|"]
+    for e in reach:
+        tune = (f"{e['natural_frequency_rad_s']:.3g} rad/s, {e['damping_ratio']:.3g}"
+                if "natural_frequency_rad_s" in e else "-")
+        sim = "passed" if e["verified"] else "FAILED: " + e["failing_metric"]
+        fmt = lambda x: "none" if not math.isfinite(x) else f"{x:g}"   # noqa: E731
+        lines.append(f"| {e['mass_ratio']:g} | {fmt(e['designed_reach_min_speed_rpm'])} | "
+                     f"{fmt(e['universal_reach_min_speed_rpm'])} | {tune} | {sim} |")
+    lines += ["", "Reach: the lowest minimum speed of the envelopes tried whose worst abscissa "
+              "meets the margin (linear model). `envelope.csv` has every envelope."]
+    (out_dir / "report.md").write_text("\n".join(lines) + "\n")
+    return {"n_envelopes": len(rows), "margin_per_s": float(p["margin_per_s"]),
+            "reach": [{k: e[k] for k in ("mass_ratio", "designed_reach_min_speed_rpm",
+                                         "universal_reach_min_speed_rpm", "verified")}
+                      for e in reach]}
+
+
+def _plot(path, rows, margin) -> None:
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    mus = sorted({r["mass_ratio"] for r in rows})
+    colors = plt.cm.viridis(np.linspace(0, 0.9, len(mus)))
+    for mu, col in zip(mus, colors):
+        rr = sorted((r for r in rows if r["mass_ratio"] == mu), key=lambda r: r["min_speed_rpm"])
+        s = [r["min_speed_rpm"] for r in rr]
+        ax.plot(s, [r["designed_worst_abscissa_per_s"] for r in rr], "o-", color=col,
+                label=f"designed, mass ratio {mu:g}")
+        ax.plot(s, [r["universal_worst_abscissa_per_s"] for r in rr], "x--", color=col,
+                label=f"universal (30 rad/s, 0.3), {mu:g}")
+    rr = sorted((r for r in rows if r["mass_ratio"] == mus[0]), key=lambda r: r["min_speed_rpm"])
+    ax.plot([r["min_speed_rpm"] for r in rr], [r["no_ppmd_worst_abscissa_per_s"] for r in rr],
+            "k:", label="no PPMD")
+    ax.axhline(-margin, color="r", lw=0.8, label=f"required -{margin:g} 1/s")
+    ax.set_xlabel("envelope minimum speed [rpm]")
+    ax.set_ylabel("worst spectral abscissa [1/s]")
+    ax.invert_xaxis()
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=6, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
