@@ -14,14 +14,17 @@ Linear model
     Chebyshev discretisation (:func:`dfwopt.dde.spectral_abscissa_batch`, seed eqs 4.6-4.11):
     the Newton-refined spectral abscissa must be positive just below it and negative just
     above it. Without PPMD it equals the closed form ``rpm* = 60/(n pi) sqrt(2 k_c/m)``.
+    Beside it, the axial-torsional model with the state-dependent delay linearised
+    (:func:`dfwopt.drillstring.linear.pdc_model` with ``linearise_delay=True``, beyond the
+    seed), whose onset the simulator reproduces to the bisection bracket.
 Simulator
     :func:`dfwopt.drillstring.sim.simulate` (seed eqs 3.1-3.19: state-dependent blade delay,
     Stribeck friction, bit-bounce), started from the steady drilling state with an axial
     velocity kick ``perturbation_m_per_s`` (default 0.5 mm/s, the linear regime). A speed is
     *stable* when, over the window from ``settle_s`` to the end of a ``t_end_s`` run, the half
     peak-to-peak collar axial velocity stays below the kick AND does not grow (amplitude over
-    the window's second half <= that over its first half, :class:`~dfwopt.drillstring.metrics.
-    Metrics`), and the run did not diverge. The long window matters: just below the onset at
+    the window's second half <= that over its first half,
+    :class:`dfwopt.drillstring.metrics.Metrics`), and the run did not diverge. The long window matters: just below the onset at
     low k_c the simulator *bursts* (the vibration grows, the bit bounces and sticks, the
     released drill pipe spins the bit up above the onset, the vibration dies away, the bit
     slows down again: a 20-25 s cycle), so a short end window can fall in a quiet phase; the
@@ -32,7 +35,8 @@ Simulator
     sub-interval above the highest unstable speed.
 
 Outputs: ``onset.csv`` (formation_stiffness_n_per_m, ppmd_mass_ratio, onset_linear_rpm,
-onset_simulation_rpm, deviation_pct with ``deviation = 100 (sim - linear)/linear``),
+onset_simulation_rpm, deviation_pct with ``deviation = 100 (sim - linear)/linear``, then
+onset_linear_state_delay_rpm, deviation_state_delay_pct, simulation_bracket_rpm),
 ``onset.png`` (Figs 5.11 and 5.12 style) and ``report.md``.
 """
 from __future__ import annotations
