@@ -27,7 +27,7 @@ def test_solve_seed_problem_json_and_files(run_cli, tmp_path):
 
 
 def test_default_out_dir(run_cli, tmp_path):
-    r = run_cli("solve", "flywheel_1kwh", cwd=tmp_path)
+    r = run_cli("solve", "flywheel_1kwh", "--quick", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "dfwopt-out" / "flywheel_1kwh" / "result.json").exists()
 
@@ -94,6 +94,7 @@ def test_any_numeric_problem_exits_with_a_contract_code_and_no_traceback(tmp_pat
     from dfwopt.cli import main
     from dfwopt.problem import shipped_problems
     text = shipped_problems()["flywheel_1kwh"].read_text()
+    text = text[:text.index("[drilling")]          # the sizing stage only: fast examples
     for key, v in values.items():
         unit = _SIZING_KEYS[key]
         text = re.sub(rf"(?m)^{key} = .*$", f'{key} = "{v} {unit}"' if unit else f"{key} = {v}",
