@@ -47,7 +47,7 @@ from typing import Literal
 import numpy as np
 import optuna
 from optuna.distributions import FloatDistribution
-from scipy.optimize import minimize
+from scipy.optimize import minimize, minimize_scalar
 
 from . import search
 from .dde import spectral_abscissa_batch
@@ -589,6 +589,12 @@ def _masked(url: str | None) -> str:
 MASS_LADDER = 1.25
 #: robust: candidates differ from each other by at least this in some log-parameter.
 DISTINCT_LOG = 0.1
+#: robust: after the refined optimum, detuned variants of it (natural frequency x these, the
+#: damping ratio re-tuned) are proposed while they still meet the margin: in the simulator a
+#: start-up often ends in a large bit-bounce cycle that the linear optimum does not quench
+#: while a somewhat higher tuning does (min_mass_curve study). An ordering of the candidates
+#: for verification, not a change of the objective.
+DETUNE = (1.05, 1.1, 1.15, 1.2, 1.25, 1.3)
 
 
 def _rank(spec, drilling, points, study, trials, require_margin=True):
@@ -631,16 +637,30 @@ def _rank(spec, drilling, points, study, trials, require_margin=True):
         ordered = sorted(trials, key=lambda t: t.value)
         tuner = _Tuner(spec, drilling, points)       # a local polish of the best trial
         x, _ = tuner.tune(spec.mass_budget_ratio, tuner.x0(ordered[0].params))
-        cands = [_candidate(spec, drilling, points, tuner.design(spec.mass_budget_ratio, x),
+        mu = spec.mass_budget_ratio
+        cands = [_candidate(spec, drilling, points, tuner.design(mu, x),
                             f"refined trial {ordered[0].number}")]
+        for fw in DETUNE:
+            if len(cands) >= k:
+                break
+            xv = x.copy()
+            xv[0] += math.log(fw)                     # natural frequency fixed, damping re-tuned
+            r = minimize_scalar(lambda z: tuner.alpha(mu, np.r_[xv[0], z, xv[2:]]),
+                                bounds=(tuner.lo[1], tuner.hi[1]), method="bounded",
+                                options={"xatol": 1e-2, "maxiter": 25})
+            xv[1] = r.x
+            c = _candidate(spec, drilling, points, tuner.design(mu, xv),
+                           f"refined, natural frequency x{fw:g}, damping re-tuned")
+            if c.worst_abscissa <= -spec.margin:
+                cands.append(c)
         chosen = [(None, x)]
         for t in ordered:
-            x = np.log(list(t.params.values()))
-            meets = t.value <= -spec.margin or not require_margin
-            if meets and all(np.abs(x - c).max() >= DISTINCT_LOG for _, c in chosen):
-                chosen.append((t, x))
-            if len(chosen) == k:
+            if len(cands) + len(chosen) - 1 >= k:
                 break
+            xt = np.log(list(t.params.values()))
+            meets = t.value <= -spec.margin or not require_margin
+            if meets and all(np.abs(xt - c).max() >= DISTINCT_LOG for _, c in chosen):
+                chosen.append((t, xt))
         cands += [_candidate(spec, drilling, points, _design(spec, bha, t.params),
                              f"trial {t.number}") for t, _ in chosen[1:]]
         if require_margin and cands[0].worst_abscissa > -spec.margin:

@@ -6,8 +6,9 @@ minimum speed (low speed is where bit-bounce lives: the blade delay grows). For 
 and minimum speed a ``robust`` search (:func:`dfwopt.ppmd.search_ppmd`: TPE on the worst
 spectral abscissa over the envelope grid, then a Nelder-Mead polish) designs the tuning, and
 the universal tuning is evaluated on the same grid. "Reach" is the lowest minimum speed whose
-worst abscissa meets ``-margin``. The designed PPMD of each mass ratio at its reach is
-simulated at the envelope's corners and worst point (nonlinear model, both scenarios).
+worst abscissa meets ``-margin``. The designed PPMD of each mass ratio at its reach (the
+optimum and its detuned variants, :data:`dfwopt.ppmd.DETUNE`) is simulated at the envelope's
+corners and worst point (nonlinear model, both scenarios); the first that passes is reported.
 
 Outputs: ``envelope.csv``, ``reach.csv``, ``robust_envelope.png``, ``report.md``.
 """
@@ -51,13 +52,13 @@ def envelope_row(drilling: Drilling, mu: float, s_lo: float, p: dict) -> tuple[d
     spec = ppmd.PPMDSpec(kind="robust", mass_budget_ratio=mu, speed_range=sr,
                          formation_stiffness_range=kr, envelope_grid=tuple(p["grid"]),
                          margin=float(p["margin_per_s"]), n_trials=int(p["n_trials"]),
-                         n_verify=1)
+                         n_verify=5)
     pts = ppmd.envelope_points(sr, kr, tuple(p["grid"]))
     universal = ppmd.ppmd_from_ratios(bha, mu, float(p["universal_frequency_rad_s"]),
                                       float(p["universal_damping_ratio"]))
-    cand = ppmd.search_ppmd(spec, drilling, storage=None, in_memory=True, seed=int(p["seed"]),
-                            progress=False, require_margin=False).candidates[0]
-    designed, a_des = cand.ppmd, cand.worst_abscissa
+    cands = ppmd.search_ppmd(spec, drilling, storage=None, in_memory=True, seed=int(p["seed"]),
+                             progress=False, require_margin=False).candidates
+    designed, a_des = cands[0].ppmd, cands[0].worst_abscissa
     table = ppmd.abscissa_table(bha, bit, [universal, None], pts).max(axis=1)
     r = ppmd._ratios(bha, designed)
     margin = float(p["margin_per_s"])
@@ -71,7 +72,7 @@ def envelope_row(drilling: Drilling, mu: float, s_lo: float, p: dict) -> tuple[d
            "no_ppmd_worst_abscissa_per_s": float(table[1]),
            "designed_meets_margin": bool(a_des <= -margin),
            "universal_meets_margin": bool(table[0] <= -margin)}
-    return row, cand
+    return row, cands
 
 
 def _reach(rows, key) -> float:
@@ -97,11 +98,13 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
                  "universal_reach_min_speed_rpm": lo_u, "verified": False,
                  "failing_metric": "no envelope meets the margin"}
         if math.isfinite(lo_d):
-            c = cands[lo_d]
+            cs = cands[lo_d]               # the optimum and its detuned variants (ppmd.DETUNE)
             (s0, s1) = rpm_to_rad_s(lo_d), rpm_to_rad_s(float(p["max_speed_rpm"]))
             (k0, k1) = p["formation_stiffness_range_n_per_m"]
-            pts = [(s0, k0), (s0, k1), (s1, k0), (s1, k1), c.worst_point]
-            (v,) = verify_candidates(bha, bit, [c.ppmd], pts, thresholds, names=[c.name()])
+            pts = [(s0, k0), (s0, k1), (s1, k0), (s1, k1), cs[0].worst_point]
+            vs = verify_candidates(bha, bit, [c.ppmd for c in cs], pts, thresholds,
+                                   names=[c.name() for c in cs])
+            c, v = next(((c, v) for c, v in zip(cs, vs) if v.passed), (cs[0], vs[0]))
             entry.update(verified=v.passed, failing_metric=_first_failure(v),
                          natural_frequency_rad_s=ppmd._ratios(bha, c.ppmd)[
                              "natural_frequency_rad_s"],
