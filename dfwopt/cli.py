@@ -62,6 +62,8 @@ def _cmd_solve(a) -> int:
     from .recording import jsonable, write_json
     from .report import write_report
     problem = load_problem(a.problem)
+    if a.storage is not None:
+        _check_storage(a.storage)
     out = a.out or Path("dfwopt-out") / problem.name
     result = solve(problem, out_dir=out, seed=a.seed, storage=a.storage, quick=a.quick,
                    progress=True)
@@ -133,9 +135,24 @@ def _cmd_show(a) -> int:
     return 0
 
 
+def _check_storage(url: str) -> None:
+    from .search import storage_url
+    try:
+        storage_url(url)
+    except ValueError as exc:
+        raise ProblemError("--storage", "<url>", str(exc).removeprefix("storage: ")) from None
+
+
 def _cmd_worker(a) -> int:
     from .ppmd import run_worker
-    run_worker(a.study, a.storage, a.trials)
+    _check_storage(a.storage)
+    if a.trials is not None and a.trials < 1:
+        raise ProblemError("--trials", "trials", f"must be >= 1, got {a.trials}")
+    try:
+        n = run_worker(a.study, a.storage, a.trials)
+    except ValueError as exc:          # no such study, or a study of another kind
+        raise ProblemError(a.study, "study", str(exc)) from None
+    print(f"worker: {n} trials finished in study {a.study}", file=sys.stderr)
     return 0
 
 
