@@ -409,9 +409,10 @@ class PPMDCandidate:
                   "torsional_damping_n_m_s_per_rad": p.torsional_damping}
         if p is not None and bha is not None:
             d |= _ratios(bha, p)
-        d |= {"worst_abscissa_per_s": self.worst_abscissa,
-              "worst_speed_rpm": rad_s_to_rpm(self.worst_point[0]),
-              "worst_formation_stiffness_n_per_m": self.worst_point[1],
+        fin = lambda x: float(x) if math.isfinite(x) else None       # noqa: E731 (JSON)
+        d |= {"worst_abscissa_per_s": fin(self.worst_abscissa),
+              "worst_speed_rpm": fin(rad_s_to_rpm(self.worst_point[0])),
+              "worst_formation_stiffness_n_per_m": fin(self.worst_point[1]),
               "source": self.source,
               "verified": bool(self.verdict is not None and self.verdict.passed)}
         if self.verdict is not None:

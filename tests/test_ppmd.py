@@ -234,3 +234,39 @@ def test_stage_returns_a_verified_design_and_its_record(tmp_path):
     assert d["seed_universal_tuning"]["worst_abscissa_per_s"] > d["best"]["worst_abscissa_per_s"]
     assert (tmp_path / "ppmd.db").exists()
     assert math.isfinite(d["no_ppmd_worst_abscissa_per_s"])
+
+
+# ----------------------------------------------------------------------------- studies
+@pytest.mark.slow
+def test_min_mass_curve_point_at_105_rpm_beside_the_seed():
+    from dfwopt.drillstring.verify import VibrationThresholds
+    from dfwopt.studies import min_mass_curve as mmc
+    row = mmc.curve_point(D, 105.0, BIT.k_c, 0.1, n_trials=40, n_ladder=8,
+                          mass_ratio_bounds=(1e-4, 1.0), seed=0, thresholds=VibrationThresholds())
+    assert set(mmc.COLUMNS[:6]) <= set(row)
+    # linear minimum far below the seed's 17 t; the lightest simulated-verified design near it
+    assert row["sprung_mass_kg"] < 0.5 * mmc.SEED_105["sprung_mass_kg"]
+    assert 0.6 < row["verified_sprung_mass_kg"] / mmc.SEED_105["sprung_mass_kg"] < 1.3
+    assert row["unsprung_mass_kg"] == pytest.approx(49e3, rel=0.15) and row["unsprung_verified"]
+    assert row["unsprung_mass_kg"] > 2.5 * row["verified_sprung_mass_kg"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, files", [
+    ("min_mass_curve", ["curve.csv", "seed.csv", "min_mass_curve.png", "report.md"]),
+    ("ppmd_design_space", ["design_space.csv", "design_space.png", "report.md"]),
+    ("robust_envelope", ["envelope.csv", "reach.csv", "robust_envelope.png", "report.md"]),
+])
+def test_ppmd_studies_write_their_outputs(tmp_path, name, files):
+    import csv
+    import json
+
+    from dfwopt import studies
+    summary = studies.run_study(studies.load(name), tmp_path, quick=True)
+    json.dumps(summary)
+    assert all((tmp_path / f).stat().st_size > 0 for f in files)
+    if name == "min_mass_curve":
+        with (tmp_path / "curve.csv").open() as f:
+            header = next(csv.reader(f))
+        assert header[:6] == ["speed_rpm", "sprung_mass_kg", "sprung_stiffness_n_per_m",
+                              "sprung_damping_n_s_per_m", "unsprung_mass_kg", "verified"]

@@ -261,7 +261,8 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     return {"n_speeds": len(rows), "margin_per_s": float(p["margin_per_s"]),
             "onset_speed_rpm": float(onset),
             "sprung_mass_105_rpm_kg": r105["sprung_mass_kg"],
-            "verified_sprung_mass_105_rpm_kg": r105["verified_sprung_mass_kg"],
+            "verified_sprung_mass_105_rpm_kg": (r105["verified_sprung_mass_kg"] if math.isfinite(
+                r105["verified_sprung_mass_kg"]) else None),
             "unsprung_mass_105_rpm_kg": r105["unsprung_mass_kg"],
             "seed_sprung_mass_105_rpm_kg": SEED_105["sprung_mass_kg"],
             "seed_unsprung_mass_105_rpm_kg": SEED_105["unsprung_mass_kg"],

@@ -33,8 +33,13 @@ DEFAULTS = dict(mass_ratios=[0.1, 0.15, 0.2, 0.25, 0.3],
                 min_speeds_rpm=[120, 110, 100, 90, 80, 70], max_speed_rpm=140.0,
                 formation_stiffness_range_n_per_m=[80e6, 120e6], grid=[3, 3],
                 margin_per_s=0.5, n_trials=30, universal_frequency_rad_s=30.0,
+                base_min_speed_rpm=100.0,
                 universal_damping_ratio=0.3, seed=0)
 QUICK = dict(mass_ratios=[0.1, 0.2, 0.3], min_speeds_rpm=[120, 100, 80], n_trials=20)
+
+
+def _json(x):
+    return None if isinstance(x, float) and not math.isfinite(x) else x
 
 ENVELOPE_COLUMNS = ["mass_ratio", "mass_kg", "min_speed_rpm", "max_speed_rpm",
                     "formation_stiffness_min_n_per_m", "formation_stiffness_max_n_per_m",
@@ -75,6 +80,18 @@ def envelope_row(drilling: Drilling, mu: float, s_lo: float, p: dict) -> tuple[d
     return row, cands
 
 
+def _verify(drilling, cs, s_lo, p, thresholds):
+    """Simulate the optimum and its detuned variants at the envelope's corners and worst point;
+    the first verdict that passed (else the optimum's) and its candidate."""
+    (s0, s1) = rpm_to_rad_s(s_lo), rpm_to_rad_s(float(p["max_speed_rpm"]))
+    (k0, k1) = p["formation_stiffness_range_n_per_m"]
+    pts = [(s0, k0), (s0, k1), (s1, k0), (s1, k1), cs[0].worst_point]
+    vs = verify_candidates(drilling.bha, drilling.pdc, [c.ppmd for c in cs], pts, thresholds,
+                           names=[c.name() for c in cs])
+    c, v = next(((c, v) for c, v in zip(cs, vs) if v.passed), (cs[0], vs[0]))
+    return v, c
+
+
 def _reach(rows, key) -> float:
     ok = [r["min_speed_rpm"] for r in rows if r[key]]
     return min(ok) if ok else math.nan
@@ -98,24 +115,26 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
                  "universal_reach_min_speed_rpm": lo_u, "verified": False,
                  "failing_metric": "no envelope meets the margin"}
         if math.isfinite(lo_d):
-            cs = cands[lo_d]               # the optimum and its detuned variants (ppmd.DETUNE)
-            (s0, s1) = rpm_to_rad_s(lo_d), rpm_to_rad_s(float(p["max_speed_rpm"]))
-            (k0, k1) = p["formation_stiffness_range_n_per_m"]
-            pts = [(s0, k0), (s0, k1), (s1, k0), (s1, k1), cs[0].worst_point]
-            vs = verify_candidates(bha, bit, [c.ppmd for c in cs], pts, thresholds,
-                                   names=[c.name() for c in cs])
-            c, v = next(((c, v) for c, v in zip(cs, vs) if v.passed), (cs[0], vs[0]))
+            v, c = _verify(drilling, cands[lo_d], lo_d, p, thresholds)
+            r = ppmd._ratios(bha, c.ppmd)
             entry.update(verified=v.passed, failing_metric=_first_failure(v),
-                         natural_frequency_rad_s=ppmd._ratios(bha, c.ppmd)[
-                             "natural_frequency_rad_s"],
-                         damping_ratio=ppmd._ratios(bha, c.ppmd)["damping_ratio"])
+                         natural_frequency_rad_s=r["natural_frequency_rad_s"],
+                         damping_ratio=r["damping_ratio"])
+        base = float(p["base_min_speed_rpm"])
+        row_b = next((r for r in mine if r["min_speed_rpm"] == base), None)
+        if row_b is not None and row_b["designed_meets_margin"]:
+            v, _ = _verify(drilling, cands[base], base, p, thresholds)
+            entry["verified_base_envelope"] = v.passed
+        else:
+            entry["verified_base_envelope"] = False
         reach.append(entry)
     with (out_dir / "envelope.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=ENVELOPE_COLUMNS)
         w.writeheader()
         w.writerows(rows)
     rcols = ["mass_ratio", "designed_reach_min_speed_rpm", "universal_reach_min_speed_rpm",
-             "natural_frequency_rad_s", "damping_ratio", "verified", "failing_metric"]
+             "natural_frequency_rad_s", "damping_ratio", "verified", "failing_metric",
+             "verified_base_envelope"]
     with (out_dir / "reach.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=rcols, restval=math.nan)
         w.writeheader()
@@ -130,21 +149,23 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
              f"{p['universal_damping_ratio']:g} (seed sec 5.2).", "",
              "![envelope](robust_envelope.png)", "",
              "| mass ratio | reach, designed [rpm] | reach, universal [rpm] | designed tuning "
-             "| simulation at the designed reach |", "|---|---|---|---|---|"]
+             f"| simulation at the designed reach | simulation, {p['base_min_speed_rpm']:g}-"
+             f"{p['max_speed_rpm']:g} rpm |", "|---|---|---|---|---|---|"]
     for e in reach:
         tune = (f"{e['natural_frequency_rad_s']:.3g} rad/s, {e['damping_ratio']:.3g}"
                 if "natural_frequency_rad_s" in e else "-")
         sim = "passed" if e["verified"] else "FAILED: " + e["failing_metric"]
         fmt = lambda x: "none" if not math.isfinite(x) else f"{x:g}"   # noqa: E731
         lines.append(f"| {e['mass_ratio']:g} | {fmt(e['designed_reach_min_speed_rpm'])} | "
-                     f"{fmt(e['universal_reach_min_speed_rpm'])} | {tune} | {sim} |")
+                     f"{fmt(e['universal_reach_min_speed_rpm'])} | {tune} | {sim} | "
+                     f"{'passed' if e['verified_base_envelope'] else 'failed'} |")
     lines += ["", "Reach: the lowest minimum speed of the envelopes tried whose worst abscissa "
               "meets the margin (linear model). `envelope.csv` has every envelope."]
     (out_dir / "report.md").write_text("\n".join(lines) + "\n")
     return {"n_envelopes": len(rows), "margin_per_s": float(p["margin_per_s"]),
-            "reach": [{k: e[k] for k in ("mass_ratio", "designed_reach_min_speed_rpm",
-                                         "universal_reach_min_speed_rpm", "verified")}
-                      for e in reach]}
+            "reach": [{k: _json(e[k]) for k in ("mass_ratio", "designed_reach_min_speed_rpm",
+                                                "universal_reach_min_speed_rpm", "verified",
+                                                "verified_base_envelope")} for e in reach]}
 
 
 def _plot(path, rows, margin) -> None:
