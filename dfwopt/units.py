@@ -2,7 +2,8 @@
 
 Problem files may write ``"9 in"``, ``"30 kpsi"``, ``"1 kWh"`` or ``"30000 rpm"``; every value is
 converted to SI on load. A bare number is taken to be in the SI unit of the key. Angles are
-radians, so ``rpm`` becomes rad/s.
+radians, so ``rpm`` becomes rad/s, and a frequency in cycles (``"500 Hz"``) given for an angular
+speed becomes 2 pi times as many rad/s (pint alone would read Hz as 1/s = rad/s).
 """
 from __future__ import annotations
 
@@ -65,12 +66,26 @@ def to_si(value, unit: str) -> float:
                 f"{value!r} has units of {q.units:~} ({_dim(q)}); expected {unit or 'a pure number'}"
                 f" ({_dim(tgt)})"
             )
-        x = float(q.to(tgt.units).magnitude)
+        if _is_angular(unit) and _is_cycles(q):
+            # pint treats rad and Hz both as 1/s; a frequency in cycles is 2 pi rad per cycle
+            x = float(q.to("Hz").magnitude) * 2.0 * math.pi
+        else:
+            x = float(q.to(tgt.units).magnitude)
     else:
         raise UnitError(f"expected a number or a string with units, got {type(value).__name__}")
     if not math.isfinite(x):
         raise UnitError(f"must be finite, got {value!r}")
     return x
+
+
+def _is_angular(unit: str) -> bool:
+    return "rad" in unit and _target(unit).dimensionality == registry().parse_units(
+        "1/s").dimensionality
+
+
+def _is_cycles(q) -> bool:
+    """A frequency written in cycles per time (Hz, kHz, 1/s is not): needs 2 pi to rad/s."""
+    return "hertz" in str(q.units)
 
 
 def _dim(q) -> str:

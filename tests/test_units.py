@@ -46,3 +46,10 @@ def test_any_text_either_converts_or_raises_unit_error(text):
     except UnitError:
         return
     assert math.isfinite(x)
+
+
+@pytest.mark.parametrize("text, expected", [("5 Hz", 2 * math.pi * 5), ("2 kHz", 4e3 * math.pi),
+                                            ("3 1/s", 3.0), ("30 rad/s", 30.0)])
+def test_cycles_per_second_become_radians_per_second(text, expected):
+    assert to_si(text, "rad/s") == pytest.approx(expected, rel=1e-12)
+    assert to_si("5 Hz", "1/s") == 5.0          # a decay rate stays what it says
