@@ -721,6 +721,70 @@ class PPMDResult:
     no_ppmd_worst_abscissa: float            #: [1/s]
     universal: PPMDCandidate | None          #: seed's universal tuning at the same mass
     study: dict = field(default_factory=dict)
+    bit: PDCBit | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def verdicts(self) -> tuple:
+        """Every simulated candidate's verdict, in the order they were tried."""
+        return tuple(c.verdict for c in self.candidates if c.verdict is not None)
+
+    def summary(self) -> str:
+        b = self.best
+        p = b.ppmd
+        if p is None:
+            return "no PPMD needed"
+        return (f"{p.mass:,.0f} kg ({p.mass / self.bha.mass:.1%} of the BHA), "
+                f"k {p.stiffness:.3g} N/m, c {p.damping:.3g} N s/m; worst abscissa "
+                f"{b.worst_abscissa:+.3f} 1/s over the {self.kind} objective")
+
+    def report(self, doc, out_dir) -> None:
+        """The PPMD section of the report: the design, the seed's universal tuning beside it,
+        every candidate's verdict, and time histories with and without it."""
+        from .drillstring.figures import plot_time_histories
+        from .drillstring.sim import simulate
+        doc.h("PPMD: passive proof-mass damper (seed sec 3.4, 4, 5.2)")
+        lo, hi = min(p[0] for p in self.points), max(p[0] for p in self.points)
+        klo, khi = min(p[1] for p in self.points), max(p[1] for p in self.points)
+        doc.p(f"Objective ({self.kind}): the spectral abscissa of the linear delay model "
+              f"(Chebyshev discretisation, Newton-refined) at {len(self.points)} points over "
+              f"{rad_s_to_rpm(lo):.0f}-{rad_s_to_rpm(hi):.0f} rpm x {klo / 1e6:.0f}-"
+              f"{khi / 1e6:.0f} MN/m, required <= -{self.margin:g} 1/s. Without a PPMD the "
+              f"worst point has abscissa {self.no_ppmd_worst_abscissa:+.3f} 1/s. Study "
+              f"{self.study.get('name')} ({self.study.get('n_trials')} trials, "
+              f"{self.study.get('sampler')}, storage {self.study.get('storage')}).")
+        rows = []
+        for label, c in (("dfwopt (best verified)", self.best),
+                         ("seed's universal tuning (30 rad/s, zeta 0.3), same mass",
+                          self.universal)):
+            if c is None or c.ppmd is None:
+                continue
+            d = c.to_dict(self.bha)
+            rows.append([label, d["mass_kg"], d.get("mass_ratio", ""), d["stiffness_n_per_m"],
+                         d["damping_n_s_per_m"], d.get("natural_frequency_rad_s", ""),
+                         d.get("damping_ratio", ""), d["worst_abscissa_per_s"]])
+        doc.table(["design", "mass [kg]", "mass ratio", "k [N/m]", "c [N s/m]",
+                   "natural frequency [rad/s]", "damping ratio", "worst abscissa [1/s]"], rows)
+        doc.table(["candidate", "worst abscissa [1/s]", "verdict"],
+                  [[c.name(), c.worst_abscissa, "PASS" if c.verdict.passed else
+                    "FAIL: " + c.verdict.reason[:160]] for c in self.candidates
+                   if c.verdict is not None])
+        doc.p("Verification: each candidate is simulated at every verification point from the "
+              "steady drilling state (small kick) and from a start-up (bit on bottom, top drive "
+              "ramped from rest); near the onset the model is bistable, so a linearly stable "
+              "design can still be rejected by the start-up.")
+        w, k = min(self.verification_points)        # the lowest speed: nearest the bounce
+        try:
+            bit = (self.bit or PDCBit()).with_stiffness(k)
+            res = simulate(self.bha, bit, [w, w], formation_stiffness=k,
+                           ppmd=[None, self.best.ppmd], initial="startup", t_end=20.0)
+            path = plot_time_histories(res, labels=["no PPMD", "with the PPMD"],
+                                       path=Path(out_dir) / "ppmd_histories.png",
+                                       title=f"Start-up at {rad_s_to_rpm(w):.0f} rpm, "
+                                             f"k_c {k / 1e6:.0f} MN/m")
+            doc.figure(path, "Penetration, axial and rotary velocity, WOB and TOB from a "
+                             "start-up, with and without the PPMD (Figs 5.17-5.32 style)")
+        except Exception as exc:  # a figure never costs the design
+            doc.p(f"(time-history figure not drawn: {exc})")
 
     def to_dict(self) -> dict:
         """The ``ppmd`` entry of result.json (SI; keys carry units)."""
@@ -807,7 +871,7 @@ def run_ppmd_stage(spec: PPMDSpec, drilling: Drilling, *, out_dir: Path,
                       points=tuple(map(tuple, found.points.tolist())),
                       verification_points=tuple(vpoints),
                       no_ppmd_worst_abscissa=float(found.no_ppmd_abscissa.max()),
-                      universal=universal, study=study)
+                      universal=universal, study=study, bit=drilling.pdc)
 
 
 # ============================================================================ workers
