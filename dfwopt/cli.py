@@ -59,8 +59,7 @@ def _err(msg: str) -> None:
 def _cmd_solve(a) -> int:
     from .pipeline import solve
     from .problem import load_problem
-    from .recording import jsonable, write_json
-    from .report import write_report
+    from .recording import jsonable
     problem = load_problem(a.problem)
     if a.storage is not None:
         _check_storage(a.storage)
@@ -68,8 +67,7 @@ def _cmd_solve(a) -> int:
     result = solve(problem, out_dir=out, seed=a.seed, storage=a.storage, quick=a.quick,
                    progress=True)
     d = result.to_dict()
-    write_json(out / "result.json", d)
-    write_report(result, out)
+    result.write(out)
     if a.json:
         sys.stdout.write(json.dumps(jsonable(d), indent=2) + "\n")
     else:

@@ -168,6 +168,20 @@ class Result:
     status: str                   #: "ok", "verification_failed" or "infeasible"
     error: DfwoptError | None = None
     seconds: float = 0.0
+    out_dir: Path | None = None
+
+    def write(self, out_dir: str | Path | None = None) -> dict[str, Path]:
+        """Write ``result.json``, ``report.md`` and ``report.html`` (with figures) into
+        ``out_dir`` (default: the run's output directory); each file appears whole or not at
+        all (written to a temporary name, then renamed)."""
+        from .recording import write_json
+        from .report import write_report
+        out = Path(out_dir) if out_dir is not None else self.out_dir
+        if out is None:
+            raise ValueError("out_dir: this result has no output directory; give one")
+        paths = {"json": write_json(out / "result.json", self.to_dict())}
+        paths |= write_report(self, out)
+        return paths
 
     @property
     def exit_code(self) -> int:
@@ -254,4 +268,4 @@ def solve(problem: Problem, *, out_dir: str | Path | None = None, seed: int = 0,
             ctx.log(name, "no candidate passed verification (see the error below)")
             break
         ctx.log(name, f"done in {done[name].seconds:.1f} s")
-    return Result(problem, done, status, error, time.perf_counter() - t0)
+    return Result(problem, done, status, error, time.perf_counter() - t0, out)
