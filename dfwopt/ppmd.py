@@ -772,7 +772,8 @@ class PPMDResult:
               "steady drilling state (small kick) and from a start-up (bit on bottom, top drive "
               "ramped from rest); near the onset the model is bistable, so a linearly stable "
               "design can still be rejected by the start-up.")
-        w, k = min(self.verification_points)        # the lowest speed: nearest the bounce
+        # the lowest speed in the hardest rock: where the bare BHA bounces most
+        w, k = min(self.verification_points, key=lambda p: (p[0], -p[1]))
         try:
             bit = (self.bit or PDCBit()).with_stiffness(k)
             res = simulate(self.bha, bit, [w, w], formation_stiffness=k,
