@@ -638,11 +638,10 @@ def run_apmd_stage(spec: APMDSpec, drilling, amb: AMBSpec | None, module_mass: f
 def figures(bare, hist, chosen, seed_c, amb, out_dir) -> dict:
     """Figs 5.75-5.82: bit axial and rotary velocity before and after the APMD, the modules'
     relative displacement, coil current, actuator force and amplifier voltage."""
-    import io
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from .recording import atomic_write
+    from .recording import save_figure as _save
     out = {}
     res = hist[chosen.name]
     j = 0                                          # the small-kick steady scenario
@@ -685,14 +684,3 @@ def figures(bare, hist, chosen, seed_c, amb, out_dir) -> dict:
         a.grid(alpha=0.3)
     out["amb"] = _save(fig, out_dir / "apmd_amb.png")
     return out
-
-
-def _save(fig, path):
-    import io
-    import matplotlib.pyplot as plt
-    from .recording import atomic_write
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight")
-    plt.close(fig)
-    atomic_write(path, buf.getvalue())
-    return path

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_write", "write_json", "jsonable", "Log"]
+__all__ = ["atomic_write", "write_json", "jsonable", "csv_text", "save_figure", "Log"]
 
 
 def atomic_write(path: Path, data: str | bytes) -> Path:
@@ -62,6 +62,28 @@ def jsonable(obj):
 
 def write_json(path: Path, obj) -> Path:
     return atomic_write(path, json.dumps(jsonable(obj), indent=2) + "\n")
+
+
+def csv_text(header, rows) -> str:
+    """CSV text of ``rows`` (sequences) under ``header``."""
+    import csv
+    import io
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(list(header))
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+def save_figure(fig, path: Path, dpi: int = 110) -> Path:
+    """Write a matplotlib figure as PNG atomically (tight layout) and close it."""
+    import io
+
+    import matplotlib.pyplot as plt
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+    return atomic_write(Path(path), buf.getvalue())
 
 
 class Log:

@@ -18,7 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .recording import atomic_write  # noqa: E402
+from .recording import atomic_write, save_figure  # noqa: E402
 
 __all__ = ["Doc", "write_report", "sizing_figures"]
 
@@ -101,15 +101,6 @@ def _fmt(x) -> str:
 
 
 # ----------------------------------------------------------------------------- figures
-def _savefig(fig, path: Path) -> Path:
-    import io
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    atomic_write(path, buf.getvalue())
-    return path
-
-
 def sizing_figures(sizing_outcome, out_dir: Path) -> dict[str, Path]:
     """Stress distribution across the rotor wall, and the discharge speed history."""
     res = sizing_outcome.result
@@ -124,7 +115,7 @@ def sizing_figures(sizing_outcome, out_dir: Path) -> dict[str, Path]:
     ax.set_title(f"Rotor stresses at {f.max_speed * 30 / math.pi:,.0f} rpm")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    figs = {"stress": _savefig(fig, out_dir / "stress_distribution.png")}
+    figs = {"stress": save_figure(fig, out_dir / "stress_distribution.png")}
     dis = sizing_outcome.data.get("discharge")
     if dis is not None:
         fig, ax = plt.subplots(figsize=(6, 3.2))
@@ -133,7 +124,7 @@ def sizing_figures(sizing_outcome, out_dir: Path) -> dict[str, Path]:
         ax.set_ylabel("spin speed [rpm]")
         ax.set_title("Discharge verification under the tool's power draw")
         ax.grid(alpha=0.3)
-        figs["discharge"] = _savefig(fig, out_dir / "discharge.png")
+        figs["discharge"] = save_figure(fig, out_dir / "discharge.png")
     return figs
 
 

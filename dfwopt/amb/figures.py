@@ -13,6 +13,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..recording import save_figure  # noqa: E402
+
 from .loop import AXES  # noqa: E402
 
 __all__ = ["levitation_figures", "gain_region_figure"]
@@ -20,9 +22,7 @@ __all__ = ["levitation_figures", "gain_region_figure"]
 
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _orbits(run, kind: str, out: Path, title: str) -> Path:

@@ -25,7 +25,7 @@ from pathlib import Path
 from .._data import shipped
 from ..errors import ProblemError
 
-__all__ = ["StudyDef", "definitions", "load", "run_study"]
+__all__ = ["StudyDef", "definitions", "load", "run_study", "grid"]
 
 
 @dataclass(frozen=True)
@@ -62,6 +62,16 @@ def load(name_or_path: str) -> StudyDef:
         raise ProblemError(str(path), "study.module", "missing required key")
     return StudyDef(name=path.stem, path=path, module=st["module"],
                     title=st.get("title", path.stem), params=data.get("params", {}))
+
+
+def grid(spec, name: str):
+    """``numpy.linspace`` of a study parameter written ``[start, stop, count]``; a ValueError
+    naming the parameter when it is not (count an integer >= 2, stop > start)."""
+    import numpy as np
+    if isinstance(spec, (list, tuple)) and len(spec) == 3 and float(spec[2]).is_integer() \
+            and int(spec[2]) >= 2 and float(spec[1]) > float(spec[0]):
+        return np.linspace(float(spec[0]), float(spec[1]), int(spec[2]))
+    raise ValueError(f"{name}: expected [start, stop, count >= 2], got {spec!r}")
 
 
 def definitions() -> dict[str, Path]:

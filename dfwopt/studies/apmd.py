@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from ..amb.spec import AMBSpec  # noqa: E402
 from ..apmd import apmd_abscissa, module_loop, run_apmd_stage  # noqa: E402
 from ..problem import load_problem  # noqa: E402
-from ..recording import atomic_write  # noqa: E402
+from ..recording import atomic_write, csv_text, save_figure  # noqa: E402
 from ..report import Doc  # noqa: E402
 from ..sizing import size  # noqa: E402
 
@@ -45,11 +45,8 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
         rows.append({"n_modules": n, "mass_ratio": n * m1 / drilling.bha.mass,
                      "abscissa_seed_gains_per_s": a_seed,
                      "abscissa_dfwopt_gains_per_s": a_tuned})
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
-    w.writeheader()
-    w.writerows(rows)
-    atomic_write(out_dir / "modules.csv", buf.getvalue())
+    atomic_write(out_dir / "modules.csv", csv_text(list(rows[0]), [list(r.values())
+                                                                   for r in rows]))
     cand = io.StringIO()
     cols = ["name", "n_modules", "gp", "gd_s", "stiffness_n_per_m", "damping_n_s_per_m",
             "abscissa_per_s", "verified"]
@@ -71,10 +68,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
            title="BHA + APMD, 8.5 t, 25 MN/m, 170 rpm")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    png = io.BytesIO()
-    fig.savefig(png, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    atomic_write(out_dir / "apmd_modules.png", png.getvalue())
+    save_figure(fig, out_dir / "apmd_modules.png")
 
     doc = Doc("Study: flywheel modules as active proof-mass dampers (seed sec 5.5)")
     doc.p("The seed adds 4 modules of 132 kg, each 5.8e7 N/m and 2e4 N s/m axially, to an "

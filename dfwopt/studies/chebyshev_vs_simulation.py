@@ -41,8 +41,6 @@ onset_linear_state_delay_rpm, deviation_state_delay_pct, simulation_bracket_rpm)
 """
 from __future__ import annotations
 
-import csv
-import io
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -58,7 +56,8 @@ from ..drillstring.linear import (AXIAL_PPMD_RIGID_MODE, AXIAL_RIGID_MODE,  # no
                                   axial_batch, axial_ppmd_batch, onset_speed_rpm, pdc_model)
 from ..drillstring.params import BHA, PPMD, PDCBit, rpm_to_rad_s  # noqa: E402
 from ..drillstring.sim import simulate  # noqa: E402
-from ..recording import atomic_write  # noqa: E402
+from ..recording import atomic_write, csv_text, save_figure  # noqa: E402
+from . import grid  # noqa: E402
 from ..report import Doc  # noqa: E402
 
 __all__ = ["LinearOnset", "linear_onset_rpm", "SimulatedOnset", "simulated_onset_rpm", "run",
@@ -280,19 +279,8 @@ def simulated_onset_rpm(bha: BHA, bit: PDCBit, k_c, lo_rpm, hi_rpm, *,
     return SimulatedOnset(k, onset, lo, hi, ok, rounds, runs)
 
 
-def _linspace(spec, name):
-    if isinstance(spec, (list, tuple)) and len(spec) == 3 and float(spec[2]).is_integer() \
-            and int(spec[2]) >= 2 and float(spec[1]) > float(spec[0]):
-        return np.linspace(float(spec[0]), float(spec[1]), int(spec[2]))
-    raise ValueError(f"{name}: expected [start, stop, count >= 2], got {spec!r}")
 
 
-def _csv(header, rows) -> str:
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(header)
-    w.writerows(rows)
-    return buf.getvalue()
 
 
 def _json(v):
@@ -314,7 +302,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     spec = list(p["formation_stiffness_n_per_m"])
     if quick and len(spec) == 3:       # smoke run: 5 stiffnesses, 1 rpm brackets
         spec[2] = min(int(spec[2]), 5)
-    stiff = _linspace(spec, "formation_stiffness_n_per_m")
+    stiff = grid(spec, "formation_stiffness_n_per_m")
     ratios = [float(r) for r in p["ppmd_mass_ratios"]]
     wn, zeta = float(p["ppmd_natural_frequency_rad_per_s"]), float(p["ppmd_damping_ratio"])
     f_lo, f_hi = (float(b) for b in p["bracket"])
@@ -352,7 +340,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
              f"{dev[r][i]:.3f}", f"{lin_sd[r].onset_rpm[i]:.4f}", f"{dev_sd[r][i]:.3f}",
              f"{sim[r].hi_rpm[i] - sim[r].lo_rpm[i]:.3f}")
             for r in ratios for i, k in enumerate(stiff)]
-    atomic_write(out_dir / "onset.csv", _csv(
+    atomic_write(out_dir / "onset.csv", csv_text(
         ["formation_stiffness_n_per_m", "ppmd_mass_ratio", "onset_linear_rpm",
          "onset_simulation_rpm", "deviation_pct", "onset_linear_state_delay_rpm",
          "deviation_state_delay_pct", "simulation_bracket_rpm"], rows))
@@ -382,11 +370,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
                   fontsize=9)
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=6)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write(out_dir / "onset.png", buf.getvalue())
+    save_figure(fig, out_dir / "onset.png")
 
     # ---- report ----------------------------------------------------------------------------
     def stats(d):

@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from ..errors import InfeasibleError  # noqa: E402
 from ..problem import load_problem  # noqa: E402
-from ..recording import atomic_write  # noqa: E402
+from ..recording import atomic_write, save_figure  # noqa: E402
 from ..report import Doc  # noqa: E402
 from ..sizing import size, verify_sizing  # noqa: E402
 
@@ -68,10 +68,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     for a in ax:
         a.grid(alpha=0.3)
     ax[0].legend(fontsize=7)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    atomic_write(out_dir / "sizing.png", buf.getvalue())
+    save_figure(fig, out_dir / "sizing.png")
 
     seed = next(r for r in rows if r["material"] == "aisi_4340" and r["energy_kwh"] == 1.0) \
         if any(r["material"] == "aisi_4340" and r["energy_kwh"] == 1.0 for r in rows) else None

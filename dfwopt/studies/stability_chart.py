@@ -11,8 +11,6 @@ Outputs: ``boundary.csv`` (formation_stiffness_n_per_m, ppmd_mass_ratio, onset_s
 """
 from __future__ import annotations
 
-import csv
-import io
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +23,8 @@ import numpy as np  # noqa: E402
 
 from .. import dde  # noqa: E402
 from ..drillstring.linear import axial_batch, axial_ppmd_batch, onset_speed_rpm  # noqa: E402
-from ..recording import atomic_write  # noqa: E402
+from ..recording import atomic_write, csv_text, save_figure  # noqa: E402
+from . import grid  # noqa: E402
 from ..report import Doc  # noqa: E402
 
 __all__ = ["Chart", "chart", "check_sample", "run"]
@@ -126,24 +125,14 @@ def check_sample(ch: Chart, n: int, seed: int = 0, bha_mass: float = 87_000.0,
             "disagree": dis, "disagreements": int(dis.sum()), "near_boundary": int(near.sum())}
 
 
-def _linspace(spec, name):
-    if not (isinstance(spec, (list, tuple)) and len(spec) == 3):
-        raise ValueError(f"{name}: expected [start, stop, count], got {spec!r}")
-    return np.linspace(float(spec[0]), float(spec[1]), int(spec[2]))
 
 
-def _csv(rows, header) -> str:
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(header)
-    w.writerows(rows)
-    return buf.getvalue()
 
 
 def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     p = dict(params)
-    speeds = _linspace(p.get("speed_rpm", [40.0, 200.0, 601]), "speed_rpm")
-    stiff = _linspace(p.get("formation_stiffness_n_per_m", [20e6, 200e6, 500]),
+    speeds = grid(p.get("speed_rpm", [40.0, 200.0, 601]), "speed_rpm")
+    stiff = grid(p.get("formation_stiffness_n_per_m", [20e6, 200e6, 500]),
                       "formation_stiffness_n_per_m")
     ratios = np.asarray(p.get("ppmd_mass_ratios", [0.0, 0.1, 0.15, 0.2]), float)
     wn = float(p.get("ppmd_natural_frequency_rad_per_s", 30.0))
@@ -167,13 +156,14 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     rows = [(f"{k:.6g}", f"{r:g}", f"{ch.onset_speed_rpm[i, j]:.4f}")
             for i, r in enumerate(ratios) for j, k in enumerate(stiff)]
     atomic_write(out_dir / "boundary.csv",
-                 _csv(rows, ["formation_stiffness_n_per_m", "ppmd_mass_ratio", "onset_speed_rpm"]))
-    atomic_write(out_dir / "check.csv", _csv(
+                 csv_text(["formation_stiffness_n_per_m", "ppmd_mass_ratio", "onset_speed_rpm"],
+                          rows))
+    atomic_write(out_dir / "check.csv", csv_text(
+        ["ppmd_mass_ratio", "formation_stiffness_n_per_m", "speed_rpm", "abscissa_per_s",
+         "chart_stable", "disagrees"],
         [(f"{a:g}", f"{b:.6g}", f"{c:.4f}", f"{d:.6e}", int(e), int(f)) for a, b, c, d, e, f in
          zip(chk["mass_ratio"], chk["stiffness_n_per_m"], chk["speed_rpm"],
-             chk["abscissa_per_s"], chk["chart_stable"], chk["disagree"])],
-        ["ppmd_mass_ratio", "formation_stiffness_n_per_m", "speed_rpm", "abscissa_per_s",
-         "chart_stable", "disagrees"]))
+             chk["abscissa_per_s"], chk["chart_stable"], chk["disagree"])]))
 
     closed = onset_speed_rpm(stiff, m, n)
     err0 = (float(np.nanmax(np.abs(ch.onset_speed_rpm[ratios == 0][0] - closed)))
@@ -198,11 +188,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     axes[-1].set_title("onset speed (stable above)")
     axes[-1].set_xlabel("formation stiffness [MN/m]")
     axes[-1].legend(fontsize=7, title="mass ratio", title_fontsize=7)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write(out_dir / "stability_chart.png", buf.getvalue())
+    save_figure(fig, out_dir / "stability_chart.png")
 
     # seed statements beside the chart
     def at(k_c, ratio, rpm):

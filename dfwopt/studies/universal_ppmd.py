@@ -36,8 +36,6 @@ Outputs: ``tables.csv`` (Tables 6.1-6.4 points beside the seed's values), ``swee
 """
 from __future__ import annotations
 
-import csv
-import io
 import time
 from pathlib import Path
 
@@ -51,7 +49,8 @@ from .. import dde  # noqa: E402
 from ..drillstring.linear import axial_batch, axial_ppmd_batch  # noqa: E402
 from ..drillstring.params import BHA, PPMD, PDCBit, RollerConeBit, rpm_to_rad_s  # noqa: E402
 from ..drillstring.sim import simulate  # noqa: E402
-from ..recording import atomic_write  # noqa: E402
+from ..recording import atomic_write, csv_text, save_figure  # noqa: E402
+from . import grid  # noqa: E402
 from ..report import Doc  # noqa: E402
 from .chebyshev_vs_simulation import linear_onset_rpm  # noqa: E402
 
@@ -255,14 +254,6 @@ def _index(cases, kind, kc=None, s=None, rs=None, ru=None, ini=None) -> int:
     return int(i[0])
 
 
-def _save(fig, path):
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write(path, buf.getvalue())
-
-
 def _plot_tables(path, tab, kcs, speeds, ratios, initials, floor):
     """Tables 6.1-6.4 as amplitude-vs-speed panels (rows: bits, columns: k_c), seed as x."""
     ini0 = initials[0]
@@ -301,7 +292,7 @@ def _plot_tables(path, tab, kcs, speeds, ratios, initials, floor):
             ax.legend(fontsize=5.5)
     fig.suptitle(f"Universal PPMD: seed Tables 6.1-6.4 (x) vs simulation ({ini0} start)",
                  fontsize=10)
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def _plot_figures(path, amp, cases, speeds, sweep_ratios, sweep_k, k_fig, rpm_fig, floor):
@@ -342,7 +333,7 @@ def _plot_figures(path, amp, cases, speeds, sweep_ratios, sweep_k, k_fig, rpm_fi
         ax.legend(fontsize=7)
         for a_ in axes[row]:
             a_.grid(alpha=0.3, which="both")
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def _simulate(bha, bit, cases, p, wn, zeta):
@@ -361,19 +352,8 @@ def _reduction(a, bare, floor):
     return 100.0 * (1.0 - np.maximum(a, floor) / np.maximum(bare, floor))
 
 
-def _linspace(spec, name):
-    if isinstance(spec, (list, tuple)) and len(spec) == 3 and float(spec[2]).is_integer() \
-            and int(spec[2]) >= 2 and float(spec[1]) > float(spec[0]):
-        return np.linspace(float(spec[0]), float(spec[1]), int(spec[2]))
-    raise ValueError(f"{name}: expected [start, stop, count >= 2], got {spec!r}")
 
 
-def _csv(header, rows) -> str:
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(header)
-    w.writerows(rows)
-    return buf.getvalue()
 
 
 def _fmt(v, spec=".4g"):
@@ -390,7 +370,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     speeds = [float(s) for s in p["speeds_rpm"]]
     ratios = [float(r) for r in p["table_mass_ratios"]]
     sweep_ratios = [float(r) for r in p["sweep_mass_ratios"]]
-    sweep_k = _linspace(p["sweep_formation_stiffness_n_per_m"],
+    sweep_k = grid(p["sweep_formation_stiffness_n_per_m"],
                         "sweep_formation_stiffness_n_per_m")
     k_fig, rpm_fig = float(p["sweep_stiffness_n_per_m"]), float(p["sweep_speed_rpm"])
     initials = list(p["initials"])
@@ -452,7 +432,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
                                            _fmt(amp[name][i]), "" if r == 0 else f"{red:.2f}",
                                            f"{lin[name][i]:.5g}", _fmt(forced[name][i]),
                                            _fmt(sb if r == 0 else None), _fmt(sr)])
-    atomic_write(out_dir / "tables.csv", _csv(
+    atomic_write(out_dir / "tables.csv", csv_text(
         ["bit", "formation_stiffness_n_per_m", "speed_rpm", "ppmd_mass_ratio", "initial",
          "amplitude_mm_per_s", "reduction_pct", "linear_abscissa_per_s",
          "linear_forced_amplitude_mm_per_s", "seed_amplitude_mm_per_s", "seed_reduction_pct"],
@@ -467,7 +447,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
                                f"{cases['unsprung'][i]:g}", cases["initial"][i],
                                _fmt(amp[name][i]), f"{lin[name][i]:.5g}",
                                _fmt(forced[name][i])])
-    atomic_write(out_dir / "sweeps.csv", _csv(
+    atomic_write(out_dir / "sweeps.csv", csv_text(
         ["bit", "sweep", "formation_stiffness_n_per_m", "speed_rpm", "sprung_mass_ratio",
          "unsprung_mass_ratio", "initial", "amplitude_mm_per_s", "linear_abscissa_per_s",
          "linear_forced_amplitude_mm_per_s"], sweep_rows))
