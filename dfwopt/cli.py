@@ -96,19 +96,29 @@ def _print_summary(result, out: Path) -> None:
 
 
 def _cmd_study(a) -> int:
-    from .studies import definitions, load, run_study
     from .recording import write_json
+    from .studies import definitions, load, run_study
     names = list(definitions()) if a.all else [a.name]
+    defs = [load(n) for n in names]             # bad names fail (exit 2) before any work
     base = a.out or Path("dfwopt-out") / "studies"
-    rc = 0
-    for n in names:
-        d = load(n)
+    failed = []
+    for d in defs:
         out = (base / d.name) if (a.all or a.out is None) else base
         print(f"study {d.name}: {d.title} -> {out}", file=sys.stderr)
-        summary = run_study(d, out, quick=a.quick)
+        try:
+            summary = run_study(d, out, quick=a.quick)
+        except (DfwoptError, ValueError) as exc:
+            if not a.all:
+                raise
+            _err(f"study {d.name}: {exc}")       # --all goes on with the other studies
+            failed.append(d.name)
+            continue
         write_json(out / "summary.json", summary)
         print(f"  {d.name}: wrote {', '.join(sorted(p.name for p in out.iterdir()))}")
-    return rc
+    if failed:
+        _err(f"{len(failed)} of {len(defs)} studies failed: {', '.join(failed)}")
+        return 1
+    return 0
 
 
 def _cmd_list(a) -> int:
@@ -160,6 +170,14 @@ def main(argv: list[str] | None = None) -> int:
            "worker": _cmd_worker}[a.cmd]
     try:
         return cmd(a)
+    except ProblemError as exc:
+        _err(str(exc))
+        return exc.exit_code
+    except ValueError as exc:             # a study's parameter rejected by its module
+        if a.cmd != "study":
+            raise
+        _err(f"{a.name}: {exc}")
+        return 2
     except DfwoptError as exc:
         _err(str(exc))
         return exc.exit_code
