@@ -107,3 +107,16 @@ def test_any_numeric_problem_exits_with_a_contract_code_and_no_traceback(tmp_pat
     assert "Traceback" not in err
     if rc:
         assert err.strip().splitlines()[-1].startswith("error: ")
+
+
+def test_study_command_writes_its_files_and_rejects_unknown_names(run_cli, tmp_path):
+    r = run_cli("study", "sizing", "--quick", "--out", tmp_path / "s")
+    assert r.returncode == 0, r.stderr
+    for f in ("sizing.csv", "sizing.png", "report.md", "summary.json"):
+        assert (tmp_path / "s" / f).stat().st_size > 0
+    import json
+    assert json.loads((tmp_path / "s" / "summary.json").read_text())["seed_mass_kg"] == \
+        pytest.approx(142.09, abs=0.05)
+    r = run_cli("study", "stability_chrt")
+    assert r.returncode == 2 and "did you mean 'stability_chart'" in r.stderr
+    assert "Traceback" not in r.stderr
