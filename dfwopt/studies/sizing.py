@@ -25,8 +25,8 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     base = load_problem(params.get("problem", "flywheel_1kwh"))
     energies = params.get("energies_kwh", [1.0])
     materials = params.get("materials", ["aisi_4340"])
-    if quick:
-        energies = energies[::3]
+    if quick:   # a coarse sweep that keeps the seed's 1 kWh point
+        energies = sorted(set(energies[::3]) | ({1.0} & set(energies)))
     rows = []
     for mat in materials:
         for e in energies:
