@@ -333,6 +333,7 @@ class APMDResult:
     metrics: dict                    #: name -> per-candidate dict of simulated peaks
     study: dict
     figures: dict = field(default_factory=dict, compare=False)
+    vibration_limit: float = 1e-3   #: the verification's axial velocity amplitude limit [m/s]
 
     def summary(self) -> str:
         if self.best is None:
@@ -390,8 +391,7 @@ class APMDResult:
         if self.best:
             b = self.metrics.get(self.best.name, {}).get("simulated", {}).get("startup")
             if b:
-                settled = b["axial_velocity_amplitude_mm_per_s"] * 1e-3 <= \
-                    0.999 * self.verdicts[0].checks[0].limit if self.verdicts[0].checks else False
+                settled = b["axial_velocity_amplitude_mm_per_s"] * 1e-3 <= self.vibration_limit
                 first = ("the vibration dies out in the end" if settled else
                          "the bounce reached on the way persists (near onset the model is "
                          "bistable: the stable steady state coexists with a bounce cycle)")
@@ -631,7 +631,8 @@ def run_apmd_stage(spec: APMDSpec, drilling, amb: AMBSpec | None, module_mass: f
                         float(bare.metrics.axial_velocity_amplitude_mm_per_s[0]), float(omega_d),
                         (w, k_c), bha.mass, metrics,
                         {"name": name, "storage": url.split("@")[-1], "n_trials": len(st.trials),
-                         "max_modules_in_budget": n_max}, figs)
+                         "max_modules_in_budget": n_max}, figs,
+                        spec.verification.max_axial_velocity_amplitude)
     return result
 
 
