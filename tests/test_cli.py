@@ -120,3 +120,13 @@ def test_study_command_writes_its_files_and_rejects_unknown_names(run_cli, tmp_p
     r = run_cli("study", "stability_chrt")
     assert r.returncode == 2 and "did you mean 'stability_chart'" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_result_files_are_written_whole_with_ordinary_permissions(tmp_path):
+    import os
+    from dfwopt.recording import atomic_write
+    p = atomic_write(tmp_path / "r.json", "{}")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert os.stat(p).st_mode & 0o777 == 0o666 & ~mask
+    assert [f.name for f in tmp_path.iterdir()] == ["r.json"]      # no temporary left behind
