@@ -3,7 +3,8 @@
 A stage is a function ``stage(problem, earlier, ctx) -> StageOutcome``: it reads the problem and
 the outcomes of earlier stages, proposes candidates, has each verified by a time-domain
 simulation, and returns the accepted one with every verdict. A stage with no accepted
-candidate raises :class:`~dfwopt.errors.VerificationError`; one whose model has no feasible
+candidate either raises :class:`~dfwopt.errors.VerificationError` or returns an outcome none of
+whose verdicts passed (which keeps its record for the report); one whose model has no feasible
 point raises :class:`~dfwopt.errors.InfeasibleError`. The pipeline records either in the result
 (status and exit code) and stops there, since later stages build on earlier ones.
 """
