@@ -80,11 +80,14 @@ def sizing_stage(problem: Problem, earlier: dict, ctx: Context) -> StageOutcome:
         ctx.log("sizing", f"candidate {k}: {verdict.reason}")
         if verdict.passed:
             return StageOutcome("sizing", res, tuple(verdicts), data={"discharge": dis})
+        if dis is None:
+            break
         short = spec.flywheel.energy - dis.delivered_energy
         if short <= 0:
             break
         req = req + short * 1.001
-    raise VerificationError("sizing", [v.reason for v in verdicts])
+    # none verified: the outcome keeps every candidate's verdict; the pipeline exits 1
+    return StageOutcome("sizing", res, tuple(verdicts), data={"discharge": dis})
 
 
 def _rotor_from_sizing(sz: SizingResult):

@@ -346,7 +346,10 @@ def _solve(spec: SizingSpec, elastic: tuple[str, ...] = ()):
         m_ref = fl.material_data.density * env.bha_outer_diameter**2 * env.max_length
         opti.minimize(fw.mass(x[3], x[2], x[4], fl.material_data.density) / m_ref)
     for n, v, s in zip(_VARS, _initial_guess(spec), x_scale):
-        opti.set_initial(z[n], v / s)
+        z0 = v / s
+        # extreme inputs (e.g. an allowable stress of 1e-308 Pa) can make the closed-form
+        # start non-finite; start mid-box instead and let IPOPT report what it finds
+        opti.set_initial(z[n], z0 if np.isfinite(z0) and 1e-3 < z0 < 1e3 else 1.0)
     opti.solver("ipopt", {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
                           "ipopt.tol": spec.solver_tolerance, "ipopt.max_iter": 500,
                           # honour bounds and constraints exactly instead of relaxing them
@@ -450,11 +453,17 @@ def verify_sizing(result: SizingResult, spec: SizingSpec, energy_tolerance: floa
 
     Returns
     -------
-    (Verdict, Discharge)
+    (Verdict, Discharge or None)
+        None when the discharge could not be integrated (the verdict then fails, "diverged").
     """
     fl, env = result.flywheel, spec.envelope
-    d = fw.discharge(fl.polar_inertia, fl.max_speed, fl.min_speed, spec.flywheel.load_power,
-                     spec.flywheel.loss_power)
+    try:
+        d = fw.discharge(fl.polar_inertia, fl.max_speed, fl.min_speed,
+                         spec.flywheel.load_power, spec.flywheel.loss_power)
+    except (ArithmeticError, ValueError) as exc:   # e.g. a load so small the time overflows
+        return Verdict("sizing", "nlp_optimum", (Check("reached_min_speed", 0.0, 1.0, "1",
+                                                       ">=", "discharge"),),
+                       diverged=True, note=f"discharge could not be integrated: {exc}"), None
     e_req = spec.flywheel.energy
     w_hi, w_lo = float(np.max(d.speed)), float(np.min(d.speed))
     s_peak = fl.peak_hoop_stress(w_hi)

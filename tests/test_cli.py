@@ -83,7 +83,7 @@ _SIZING_KEYS = {
 }
 
 
-@settings(max_examples=15, deadline=None,
+@settings(max_examples=int(__import__("os").environ.get("DFWOPT_FUZZ_EXAMPLES", 15)), deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(st.dictionaries(st.sampled_from(sorted(_SIZING_KEYS)),
                        st.floats(min_value=-5.0, max_value=1e5, allow_nan=False), min_size=1,
@@ -130,3 +130,21 @@ def test_result_files_are_written_whole_with_ordinary_permissions(tmp_path):
     os.umask(mask)
     assert os.stat(p).st_mode & 0o777 == 0o666 & ~mask
     assert [f.name for f in tmp_path.iterdir()] == ["r.json"]      # no temporary left behind
+
+
+def test_verification_failure_exits_1_with_every_candidate_recorded(run_cli, tmp_path):
+    from dfwopt.problem import shipped_problems
+    text = shipped_problems()["flywheel_1kwh"].read_text()
+    text = text[:text.index("[drilling")].replace('load_power = "500 W"',
+                                                   'load_power = "500 W"\nloss_power = "300 W"')
+    f = tmp_path / "lossy.toml"
+    f.write_text(text)
+    r = run_cli("solve", f, "--json")
+    assert r.returncode == 1, r.stderr
+    assert "Traceback" not in r.stderr
+    assert r.stderr.strip().splitlines()[-1].startswith("error: sizing: no candidate passed")
+    d = json.loads(r.stdout)
+    assert d["status"] == "verification_failed" and d["exit_code"] == 1
+    assert len(d["error"]["reasons"]) == 3          # three re-sized candidates, all short
+    assert all("delivered_energy" in x for x in d["error"]["reasons"])
+    assert [c["passed"] for c in d["verification"]["candidates"]] == [False] * 3
