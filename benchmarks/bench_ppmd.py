@@ -22,7 +22,7 @@ import numpy as np
 import optuna
 
 from dfwopt import ppmd, search
-from dfwopt.drillstring import Drilling, rpm_to_rad_s
+from dfwopt.drillstring import Drilling
 
 
 def cheb(N):

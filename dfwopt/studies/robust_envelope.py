@@ -100,7 +100,7 @@ def _reach(rows, key) -> float:
 def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     p = {**DEFAULTS, **params, **(QUICK if quick else {})}
     drilling = Drilling()
-    bha, bit = drilling.bha, drilling.pdc
+    bha = drilling.bha
     rows, reach = [], []
     thresholds = VibrationThresholds()
     for mu in p["mass_ratios"]:
