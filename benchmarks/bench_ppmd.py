@@ -22,18 +22,11 @@ import numpy as np
 import optuna
 
 from dfwopt import ppmd, search
+from dfwopt.dde import cheb
 from dfwopt.drillstring import Drilling
 
 
-def cheb(N):
-    x = np.cos(np.pi * np.arange(N + 1) / N)
-    c = np.r_[2.0, np.ones(N - 1), 2.0] * (-1.0) ** np.arange(N + 1)
-    X = np.tile(x, (N + 1, 1)).T
-    D = np.outer(c, 1 / c) / (X - X.T + np.eye(N + 1))
-    return D - np.diag(D.sum(axis=1))
-
-
-def plain_abscissa(m, k_c, tau, p, N=20, _D=cheb(20)):
+def plain_abscissa(m, k_c, tau, p, N=20, _D=cheb(20)[1]):
     """Per point: the axial BHA + PPMD model, A_N of degree N, numpy eigvals."""
     mf, kf, cf = p.mass, p.stiffness, p.damping
     A0 = np.array([[0, 1, 0, 0], [-(k_c + kf) / m, -cf / m, kf / m, cf / m],

@@ -127,8 +127,7 @@ def amb_stage(problem: Problem, earlier: dict, ctx: Context) -> StageOutcome:
     ctx.log("amb", f"BHA motion from the drillstring simulator: axial amplitude "
                    f"{sim.metrics.axial_velocity_amplitude_mm_per_s[0]:.3g} mm/s")
     res = run_amb_stage(problem.amb, rotor, motion, quick=ctx.quick)
-    return StageOutcome("amb", res, tuple(getattr(res, "verdicts", ())),
-                        data={"drilling": sim})
+    return StageOutcome("amb", res, tuple(getattr(res, "verdicts", ())))
 
 
 def ppmd_stage(problem: Problem, earlier: dict, ctx: Context) -> StageOutcome:

@@ -40,25 +40,12 @@ class Meta:
     notes: str = opt("", doc="assumptions worth stating in the report")
 
 
-def _optional_sections() -> dict[str, type]:
-    """Stage sections whose modules may be absent in a partial install."""
-    out = {}
-    try:
-        from .amb.spec import AMBSpec
-        out["amb"] = AMBSpec
-    except ImportError:  # pragma: no cover - stage not built
-        pass
-    try:
-        from .ppmd import PPMDSpec
-        out["ppmd"] = PPMDSpec
-    except ImportError:  # pragma: no cover
-        pass
-    try:
-        from .apmd import APMDSpec
-        out["apmd"] = APMDSpec
-    except ImportError:  # pragma: no cover
-        pass
-    return out
+def _stage_sections() -> dict[str, type]:
+    """The stage sections (imported here, not at module top, to keep ``import dfwopt`` light)."""
+    from .amb.spec import AMBSpec
+    from .apmd import APMDSpec
+    from .ppmd import PPMDSpec
+    return {"amb": AMBSpec, "ppmd": PPMDSpec, "apmd": APMDSpec}
 
 
 @dataclass(frozen=True)
@@ -94,7 +81,7 @@ class Problem:
 def parse_problem(data: dict, file: str = "<input>", name: str | None = None) -> Problem:
     """Validate a TOML table already read into ``data``."""
     sections = {"problem": Meta, "sizing": SizingSpec, "drilling": Drilling,
-                **_optional_sections()}
+                **_stage_sections()}
     if not isinstance(data, dict):
         raise ProblemError(file, "<root>", "expected a table")
     for k in data:
