@@ -18,7 +18,8 @@ import time
 import numpy as np
 
 from dfwopt import dde
-from dfwopt.drillstring.linear import axial_ppmd_batch
+from dfwopt.drillstring.linear import delay_models
+from dfwopt.drillstring.params import BHA, PDCBit, ppmd_physical, rpm_to_rad_s
 from dfwopt.studies.stability_chart import chart, check_sample
 
 
@@ -27,9 +28,9 @@ def baseline(n_points: int, seed: int = 0) -> float:
     m = 87_000.0
     k = rng.uniform(20e6, 200e6, n_points)
     ratio = rng.choice([0.1, 0.15, 0.2], n_points)
-    tau = 60.0 / (8 * rng.uniform(40, 200, n_points))
-    mf = ratio * m
-    A0, A1, tau = axial_ppmd_batch(m, k, tau, mf, mf * 900.0, 2 * 0.3 * 30.0 * mf)
+    speed = rpm_to_rad_s(rng.uniform(40, 200, n_points))
+    md = delay_models(BHA(mass=m), PDCBit(), speed, k_c=k, ppmd=ppmd_physical(m, ratio, 30.0, 0.3))
+    A0, A1, tau = md.A0, md.A1, md.tau
     t0 = time.perf_counter()
     unstable = 0
     for a0, a1, t in zip(A0, A1, tau):

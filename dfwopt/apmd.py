@@ -46,6 +46,7 @@ from . import dde
 from .amb import blocks
 from .amb.loop import axis_params, equivalent_damping, equivalent_stiffness
 from .amb.spec import AMBSpec
+from .drillstring.linear import delay_models
 from .drillstring.params import BHA, PDCBit, rad_s_to_rpm
 from .drillstring.verify import VibrationThresholds
 from .schema import opt, q
@@ -167,9 +168,8 @@ def apmd_model(bha_mass: float, k_c: float, tau: float, n_modules: int, module_m
         raise ValueError(f"n_modules must be >= 0, got {n_modules}")
     Mb = float(bha_mass)
     if n_modules == 0:
-        A0 = np.array([[0.0, 1.0], [-k_c / Mb, 0.0]])
-        A1 = np.array([[0.0, 0.0], [k_c / Mb, 0.0]])
-        return A0, A1, tau, np.array([1.0, 0.0])
+        md = delay_models(BHA(mass=Mb), PDCBit(), tau=tau, k_c=k_c)
+        return md.A0[0], md.A1[0], tau, md.rigid_modes[0, :, 0]
     na = loop.A.shape[0]
     n = 4 + na
     # force on one module F = -K_x r - K_i C_i z; BHA feels -n F; module: m (x'' + r'') = F
@@ -206,16 +206,11 @@ def apmd_roots(bha_mass, k_c, tau, n_modules, module_mass, loop: ModuleLoop, n_r
     separately on a fixed base (:func:`fixed_base_matrix`), whose coupling to the BHA is
     negligible there (k_c / M_BHA << omega^2).
     """
-    from .drillstring.linear import AXIAL_PPMD_RIGID_MODE, AXIAL_RIGID_MODE, axial_batch, \
-        axial_ppmd_batch
     full = apmd_model(bha_mass, k_c, tau, n_modules, module_mass, loop)
-    if n_modules == 0 or loop.stiffness <= 0:
-        A0r, A1r, _ = axial_batch(bha_mass, k_c, tau)
-        rig = AXIAL_RIGID_MODE
-    else:
-        A0r, A1r, _ = axial_ppmd_batch(bha_mass, k_c, tau, n_modules * module_mass,
-                                       n_modules * loop.stiffness, n_modules * loop.damping)
-        rig = AXIAL_PPMD_RIGID_MODE
+    equivalent = None if n_modules == 0 or loop.stiffness <= 0 else \
+        (n_modules * module_mass, n_modules * loop.stiffness, n_modules * loop.damping)
+    red = delay_models(BHA(mass=float(bha_mass)), PDCBit(), tau=tau, k_c=k_c, ppmd=equivalent)
+    A0r, A1r, rig = red.A0, red.A1, red.rigid_modes[0, :, 0]
     # starting points only: a fixed, moderate degree resolves the reduced model's rightmost
     # roots (|lambda| tau ~ 3 here); the refinement below makes them exact for the full model
     with warnings.catch_warnings():

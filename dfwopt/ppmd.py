@@ -193,37 +193,12 @@ def abscissa_table(bha: BHA, bit: PDCBit, ppmds: Sequence[PPMD | None],
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     if not np.all(np.isfinite(pts)) or np.any(pts <= 0):
         raise ValueError("points: speeds and formation stiffnesses must be finite and > 0")
-    out = np.empty((len(ppmds), len(pts)))
-    mass = bha.mass + unsprung_mass
-    tau = 2.0 * np.pi / (bit.n_blades * pts[:, 0])
-    if not linearise_delay:
-        sprung = [i for i, p in enumerate(ppmds) if p is not None]
-        bare = [i for i, p in enumerate(ppmds) if p is None]
-        if sprung:
-            mf, kf, cf = (np.repeat([getattr(ppmds[i], a) for i in sprung], len(pts))
-                          for a in ("mass", "stiffness", "damping"))
-            A0, A1, taus = linear.axial_ppmd_batch(mass, np.tile(pts[:, 1], len(sprung)),
-                                                   np.tile(tau, len(sprung)), mf, kf, cf)
-            out[sprung] = spectral_abscissa_batch(
-                A0, A1, taus, n_rigid=1, rigid_modes=linear.AXIAL_PPMD_RIGID_MODE[:, None]
-            ).reshape(len(sprung), len(pts))
-        if bare:
-            A0, A1, taus = linear.axial_batch(mass, pts[:, 1], tau)
-            out[bare] = spectral_abscissa_batch(A0, A1, taus, n_rigid=1,
-                                                rigid_modes=linear.AXIAL_RIGID_MODE[:, None])
-        return out
-    models = [linear.pdc_model(bha, bit.with_stiffness(kc), w, ppmd=p,
-                               unsprung_mass=unsprung_mass, torsion=True, linearise_delay=True)
-              for p in ppmds for w, kc in pts]
-    for shape in {(m.A0.shape, m.n_rigid) for m in models}:   # with / without a torsional ring
-        idx = [i for i, m in enumerate(models) if (m.A0.shape, m.n_rigid) == shape]
-        sub = [models[i] for i in idx]
-        alpha = spectral_abscissa_batch(
-            np.stack([m.A0 for m in sub]), np.stack([m.A1[0] for m in sub]),
-            np.array([m.tau[0] for m in sub]), n_rigid=shape[1],
-            rigid_modes=np.stack([m.rigid_modes for m in sub]))
-        out.reshape(-1)[idx] = alpha
-    return out
+    designs = [p for p in ppmds for _ in range(len(pts))]
+    alpha = linear.abscissa(bha, bit, np.tile(pts[:, 0], len(ppmds)),
+                            k_c=np.tile(pts[:, 1], len(ppmds)), ppmd=designs,
+                            unsprung_mass=unsprung_mass, torsion=linearise_delay,
+                            linearise_delay=linearise_delay)
+    return alpha.reshape(len(ppmds), len(pts))
 
 
 def no_ppmd_abscissa(bha: BHA, bit: PDCBit, points, *, linearise_delay: bool = False,

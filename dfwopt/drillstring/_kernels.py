@@ -41,14 +41,19 @@ import math
 import numpy as np
 from numba import njit
 
+from .. import bits
+
 # --- per-run parameter indices (par[p, i]) -------------------------------------------------
-(P_M, P_J, P_KT, P_CT, P_W0, P_WD, P_RAMP, P_TH0,
- P_BIT, P_N, P_WC, P_TC, P_WF, P_TF, P_MU0, P_COUL,
- P_S0, P_B, P_ROP, P_DEPTHTQ, P_A, P_SOFF,
- P_HASF, P_MF, P_KF, P_CF, P_HASFT, P_JF, P_KFT, P_CFT,
+# The bit's parameters are the block par[p, P_BIT:P_BIT + bits.NBIT] in the layout of
+# :mod:`dfwopt.bits` (written by the bit types' ``kernel_parameters``); the kernel calls the
+# bit laws there and re-derives none of them.
+(P_M, P_J, P_KT, P_CT, P_W0, P_WD, P_RAMP, P_TH0) = range(8)
+P_BIT = 8
+P_N = P_BIT + bits.B_N
+(P_SOFF, P_HASF, P_MF, P_KF, P_CF, P_HASFT, P_JF, P_KFT, P_CFT,
  P_HASA, P_MA, P_KA, P_CA,
  P_HASL, P_KL, P_CL, P_E0, P_RCL, P_KB, P_MUW, P_SINA, P_VREG, P_SURFMEM,
- NPAR) = range(45)
+ NPAR) = range(P_BIT + bits.NBIT, P_BIT + bits.NBIT + 24)
 
 # --- state indices (state[p, i]); proof masses follow at NS0 + 2 j, actuator states after -----
 (S_X, S_V, S_PHI, S_W, S_XF, S_VF, S_PHIF, S_WF, S_XA, S_VA, S_Y, S_VY, S_Z, S_VZ, NS0) = range(15)
@@ -125,25 +130,6 @@ def _delayed_position(target, j, k_new, L, dt, Hx, Hv, Hp, Hw):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _friction(w, mu0, coulomb):
-    """Friction coefficient: Stribeck (3.19) or Coulomb mu0 sgn(w)."""
-    if coulomb:
-        if w > 0.0:
-            return mu0
-        if w < 0.0:
-            return -mu0
-        return 0.0
-    if w > 19.1:  # tanh(w) rounds to 1 in double precision
-        th = 1.0
-    elif w < -19.1:
-        th = -1.0
-    else:  # tanh via expm1: exact to rounding and about twice as fast as libm's tanh
-        e = math.expm1(2.0 * w)
-        th = e / (e + 2.0)
-    return mu0 * (th + 2.0 * w / (1.0 + w * w) + 0.01 * w)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
 def _drive_angle(t, wd, ramp, th0):
     """Top-drive angle: constant speed w_d (3.2), optionally ramped from rest over ``ramp``."""
     if ramp > 0.0:
@@ -168,7 +154,6 @@ def _rhs(t, s, ds, pr, stuck, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax, na,
         xb, vb = s[S_XA], s[S_VA]
     else:
         xb, vb = x, v
-    coul = pr[P_COUL] > 0.0
     status = STATUS_OK
     j = j0
     # ---- bit-rock interaction ---------------------------------------------------------
@@ -177,8 +162,8 @@ def _rhs(t, s, ds, pr, stuck, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax, na,
     cap = 0.0
     d = 0.0
     on = 0.0
-    if pr[P_BIT] == 0.0:  # PDC (3.10-3.19)
-        target = phi - 2.0 * math.pi / pr[P_N]
+    if pr[P_BIT + bits.B_KIND] == bits.KIND_PDC:  # PDC (3.10-3.19)
+        target = phi - bits.blade_angle(pr, P_BIT)
         xd, xdr, wdel, j, status = _delayed_position(target, j0, k_new, L, dt, Hx, Hv, Hp, Hw)
         d = pr[P_N] * (xb - xd)
         # surface left behind now: the bit where it cuts, else the previous blade's surface
@@ -190,18 +175,12 @@ def _rhs(t, s, ds, pr, stuck, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax, na,
             out[10] = vb
         if d > 0.0:
             on = 1.0
-            wob = pr[P_WC] * d + pr[P_WF]
-            tc = pr[P_TC] * d
-            tob = tc + pr[P_TF] * _friction(w, pr[P_MU0], coul)
-            cap = tc + (pr[P_TF] * pr[P_MU0] if coul else 0.0)
+        wob, tob, cap = bits.pdc_forces(pr, P_BIT, d, w)
     else:  # roller cone (3.23-3.27) on a surface advancing at the ROP
-        surf = pr[P_S0] * math.sin(pr[P_B] * phi) + pr[P_ROP] * t + pr[P_SOFF]
-        d = xb - surf  # penetration below the surface
+        d = xb - bits.roller_cone_surface(pr, P_BIT, t, phi, pr[P_SOFF])  # penetration
         if d >= 0.0:
             on = 1.0
-            wob = pr[P_WC] * d
-            tob = wob * (_friction(w, pr[P_MU0], coul) + pr[P_DEPTHTQ]) * pr[P_A]
-            cap = wob * (pr[P_DEPTHTQ] + (pr[P_MU0] if coul else 0.0)) * pr[P_A]
+        wob, tob, cap = bits.roller_cone_forces(pr, P_BIT, d, w)
         out[9] = xb
         out[10] = vb
     # ---- axial ------------------------------------------------------------------------

@@ -39,7 +39,7 @@ import numpy as np
 from .. import dde
 from .params import BHA, PPMD, PDCBit
 
-__all__ = ["LinearModel", "pdc_model", "axial_batch", "axial_ppmd_batch", "onset_speed_rpm",
+__all__ = ["LinearModel", "DelayModels", "delay_models", "abscissa", "pdc_model", "axial_batch", "axial_ppmd_batch", "onset_speed_rpm",
            "onset_frequency", "stribeck_damping", "AXIAL_PPMD_RIGID_MODE", "AXIAL_RIGID_MODE"]
 
 #: Rigid mode of :func:`axial_batch` (states x, x').
@@ -99,22 +99,9 @@ def _positive(x, name: str, allow_zero: bool = False) -> float:
 
 
 def stribeck_damping(bit: PDCBit, speed_rad_s):
-    """Linearised friction-torque damping ``dT_f/dphi'`` [N m s/rad] (seed Fig 4.1).
-
-    ``T_f = a^2/2 gamma l sigma mu(phi')`` (3.18) with the Stribeck law (3.19)
-    ``mu = mu_0 (tanh phi' + 2 phi'/(1 + phi'^2) + 0.01 phi')``, phi' in rad/s, so
-    ``dT_f/dphi' = a^2/2 gamma l sigma mu_0 (sech^2 phi' + 2 (1 - phi'^2)/(1 + phi'^2)^2 + 0.01)``;
-    negative (destabilising) above 1.41 rad/s, most negative near 2.26 rad/s: -76 N m s/rad
-    with Table 5.1 (the seed's Fig 4.1 reads about -60). Zero for a Coulomb bit.
-    ``speed_rad_s`` may be an array.
-    """
-    w = np.asarray(speed_rad_s, dtype=float)
-    if bit.friction_law == "coulomb":
-        return np.zeros_like(w)[()] if w.ndim else 0.0
-    k = 0.5 * bit.radius**2 * bit.wearflat_orientation * bit.wearflat_length * bit.contact_stress
-    dmu = 1.0 / np.cosh(w) ** 2 + 2.0 * (1.0 - w**2) / (1.0 + w**2) ** 2 + 0.01
-    out = k * bit.friction_coefficient * dmu
-    return out[()] if out.ndim == 0 else out
+    """Linearised friction-torque damping ``dT_f/dphi'`` [N m s/rad] at ``speed_rad_s``
+    (seed Fig 4.1): :meth:`dfwopt.bits.PDCBit.stribeck_damping`."""
+    return bit.stribeck_damping(speed_rad_s)
 
 
 def pdc_model(bha: BHA, bit: PDCBit, speed_rad_s: float, ppmd: PPMD | None = None,
@@ -169,7 +156,7 @@ def pdc_model(bha: BHA, bit: PDCBit, speed_rad_s: float, ppmd: PPMD | None = Non
         if not bha.static_load > wf:
             raise ValueError(f"linearise_delay: the static load W_0 = {bha.static_load:g} N must "
                              f"exceed the friction WOB W_f = {wf:g} N (no drilling otherwise)")
-        kappa = bit.n_blades * (bha.static_load - wf) / (2.0 * math.pi * k_c)
+        kappa = bit.depth_of_cut(bha.static_load) / (2.0 * math.pi)  # V / Omega
 
     names = ["x", "x_dot"]
     axial_abs = ppmd is not None
@@ -349,3 +336,203 @@ def onset_speed_rpm(k_c, bha_mass, n_blades):
         raise ValueError("bha_mass: must be > 0")
     out = 60.0 / (n * math.pi) * onset_frequency(k_c, bha_mass)
     return out[()] if np.ndim(out) == 0 else out
+
+
+# --------------------------------------------------------------------------------------------
+# the one factory: batches of delay models for a BHA on a PDC bit with any attachment
+# --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class DelayModels:
+    """P linear delay models of one structure: ``x' = A0 x + A1 x(t - tau)``.
+
+    Attributes
+    ----------
+    A0, A1 : (P, m, m) ndarray
+    tau : (P,) ndarray
+        Delays [s].
+    n_rigid : int
+        Rigid-body modes per model (exact roots s = 0, removed by their eigenvectors).
+    rigid_modes : (P, m, n_rigid) ndarray
+    state_names : tuple of str
+    """
+
+    A0: np.ndarray
+    A1: np.ndarray
+    tau: np.ndarray
+    n_rigid: int
+    rigid_modes: np.ndarray
+    state_names: tuple
+
+    def __len__(self) -> int:
+        return self.A0.shape[0]
+
+    def spectral_abscissa(self, **kwargs) -> np.ndarray:
+        """(P,) spectral abscissas [1/s] (:func:`dfwopt.dde.spectral_abscissa_batch`)."""
+        return dde.spectral_abscissa_batch(self.A0, self.A1, self.tau, n_rigid=self.n_rigid,
+                                           rigid_modes=self.rigid_modes, **kwargs)
+
+    def model(self, i: int) -> LinearModel:
+        """The i-th model as a :class:`LinearModel`."""
+        return LinearModel(A0=self.A0[i], A1=(self.A1[i],), tau=(float(self.tau[i]),),
+                           n_rigid=self.n_rigid, state_names=self.state_names,
+                           rigid_modes=self.rigid_modes[i])
+
+
+def _ppmd_arrays(ppmd, P):
+    """PPMD argument -> dict of (P,) arrays (mass, stiffness, damping, inertia, torsional_*)."""
+    keys = ("mass", "stiffness", "damping", "inertia", "torsional_stiffness", "torsional_damping")
+    if ppmd is None:
+        return {k: np.zeros(P) for k in keys}
+    if isinstance(ppmd, PPMD):
+        return {k: np.full(P, float(getattr(ppmd, k))) for k in keys}
+    if isinstance(ppmd, tuple) and len(ppmd) == 3 and not any(isinstance(p, PPMD) for p in ppmd):
+        out = {k: np.zeros(P) for k in keys}
+        for k, v in zip(keys, ppmd):
+            out[k] = np.broadcast_to(np.asarray(v, dtype=float), (P,)).copy()
+        return out
+    seq = list(ppmd)
+    if len(seq) != P:
+        raise ValueError(f"ppmd: expected {P} entries (one per model), got {len(seq)}")
+    out = {k: np.zeros(P) for k in keys}
+    for i, p in enumerate(seq):
+        if p is None:
+            continue
+        if not isinstance(p, PPMD):
+            raise ValueError(f"ppmd[{i}]: must be a PPMD or None, got {type(p).__name__}")
+        for k in keys:
+            out[k][i] = getattr(p, k)
+    return out
+
+
+def _ppmd_len(ppmd) -> int:
+    """How many models a PPMD argument asks for (1 when it broadcasts)."""
+    if isinstance(ppmd, tuple) and len(ppmd) == 3 and not any(isinstance(p, PPMD) for p in ppmd):
+        return int(np.broadcast(*(np.asarray(v, dtype=float) for v in ppmd)).size)
+    if isinstance(ppmd, (list, np.ndarray, tuple)):
+        return len(ppmd)
+    return 1
+
+
+def _points(bit, speed_rad_s, k_c, tau, extra_len=1):
+    if k_c is None:
+        k_c = bit.k_c
+    if tau is None:
+        if speed_rad_s is None:
+            raise ValueError("speed_rad_s: give the speed (or the delay tau)")
+        sp = np.asarray(speed_rad_s, dtype=float)
+        if not np.all(np.isfinite(sp)) or np.any(sp <= 0):
+            raise ValueError("speed_rad_s: must be finite and > 0")
+        tau = bit.delay(sp)
+        speed = sp
+    else:
+        speed = 2.0 * math.pi / (bit.n_blades * np.asarray(tau, dtype=float)) \
+            if speed_rad_s is None else np.asarray(speed_rad_s, dtype=float)
+    k, t, s = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float))
+                                    for a in (k_c, tau, speed)))
+    P = max(k.size, extra_len)
+    return (np.broadcast_to(k.ravel(), (P,)) if k.size == 1 else k.ravel(),
+            np.broadcast_to(t.ravel(), (P,)) if t.size == 1 else t.ravel(),
+            np.broadcast_to(s.ravel(), (P,)) if s.size == 1 else s.ravel())
+
+
+def delay_models(bha: BHA, bit: PDCBit, speed_rad_s=None, *, k_c=None, tau=None, ppmd=None,
+                 unsprung_mass=0.0, torsion: bool = False,
+                 linearise_delay: bool = False, stribeck: bool = False) -> DelayModels:
+    """Batch of linear delay models of a lumped BHA on a PDC bit (module docstring).
+
+    The one place where the models of seed sec 4 are built: the PPMD and APMD searches, the
+    studies and the benchmarks call it (or :func:`abscissa`).
+
+    Parameters
+    ----------
+    bha : BHA
+        Collar mass, inertia, drill-pipe K_T, C_T, W_0.
+    bit : PDCBit
+        The bit law (its k_c unless ``k_c`` is given; blade delay ``bit.delay``).
+    speed_rad_s : array_like, optional
+        Steady rotary speeds Omega [rad/s]; the delays are ``bit.delay(Omega)``.
+    k_c : array_like, optional
+        Formation stiffnesses [N/m] (default ``bit.k_c``).
+    tau : array_like, optional
+        Delays [s] instead of speeds (the chart path sweeps the delay with fixed A0, A1).
+    ppmd : None, PPMD, sequence of PPMD (one per model) or (mass, stiffness, damping) arrays
+        Axial proof-mass damper(s), given physically; ratios via :meth:`PPMD.from_ratios` or
+        :func:`dfwopt.drillstring.params.ppmd_physical`. Every model of one batch must have the
+        same structure (all with or all without a PPMD; use :func:`abscissa` for mixed sets).
+    unsprung_mass : array_like
+        Mass added rigidly to the collar [kg] (0 or more), broadcast to (P,).
+    torsion, linearise_delay, stribeck : bool
+        As in :func:`pdc_model`.
+
+    ``speed_rad_s`` (or ``tau``), ``k_c`` and array-valued PPMD parameters broadcast to (P,).
+    """
+    n_seq = _ppmd_len(ppmd)
+    k, t, s = _points(bit, speed_rad_s, k_c, tau, n_seq)
+    P = k.size
+    pp = _ppmd_arrays(ppmd, P)
+    has = pp["mass"] > 0
+    if has.any() and not has.all():
+        raise ValueError("ppmd: the batch mixes models with and without a PPMD "
+                         "(different state sizes); use linear.abscissa for mixed sets")
+    mu = np.broadcast_to(np.asarray(unsprung_mass, dtype=float), (P,))
+    if not np.all(np.isfinite(mu)) or np.any(mu < 0):
+        raise ValueError("unsprung_mass: must be finite and >= 0")
+    if not torsion:
+        m = _positive(bha.mass, "bha.mass") + mu
+        if not has.any():
+            A0, A1, taus = axial_batch(m, k, t)
+            R, names = AXIAL_RIGID_MODE, ("x", "x_dot")
+        else:
+            A0, A1, taus = axial_ppmd_batch(m, k, t, pp["mass"], pp["stiffness"], pp["damping"])
+            R, names = AXIAL_PPMD_RIGID_MODE, ("x", "x_dot", "x_f", "x_f_dot")
+        return DelayModels(A0=A0, A1=A1, tau=taus, n_rigid=1,
+                           rigid_modes=np.broadcast_to(R[None, :, None], (P, R.size, 1)),
+                           state_names=names)
+    models = []
+    for i in range(P):
+        p = None if not has[i] else PPMD(**{key: float(v[i]) for key, v in pp.items()})
+        models.append(pdc_model(bha, bit.with_stiffness(k[i]), float(s[i]), ppmd=p,
+                                unsprung_mass=float(mu[i]), torsion=True, linearise_delay=linearise_delay,
+                                stribeck=stribeck))
+    shapes = {(md.A0.shape, md.n_rigid, md.state_names) for md in models}
+    if len(shapes) != 1:
+        raise ValueError("ppmd: the batch mixes models of different structure (torsional ring "
+                         "or not); use linear.abscissa for mixed sets")
+    return DelayModels(A0=np.stack([md.A0 for md in models]),
+                       A1=np.stack([md.A1[0] for md in models]),
+                       tau=np.array([md.tau[0] for md in models]) if tau is None else
+                       np.asarray(t, dtype=float).copy(),
+                       n_rigid=models[0].n_rigid,
+                       rigid_modes=np.stack([md.rigid_modes for md in models]),
+                       state_names=models[0].state_names)
+
+
+def abscissa(bha: BHA, bit: PDCBit, speed_rad_s=None, *, k_c=None, tau=None, ppmd=None,
+             unsprung_mass=0.0, torsion: bool = False, linearise_delay: bool = False,
+             stribeck: bool = False, **dde_kwargs) -> np.ndarray:
+    """(P,) spectral abscissas [1/s] of :func:`delay_models` for possibly mixed sets (models
+    with and without a PPMD, with and without a torsional ring): grouped by structure, one
+    batched Chebyshev call per group (:func:`dfwopt.dde.spectral_abscissa_batch`)."""
+    n_seq = _ppmd_len(ppmd)
+    k, t, s = _points(bit, speed_rad_s, k_c, tau, n_seq)
+    P = k.size
+    pp = _ppmd_arrays(ppmd, P)
+    tors_ring = (pp["inertia"] > 0) & ((pp["torsional_stiffness"] > 0) |
+                                       (pp["torsional_damping"] > 0))
+    key = (pp["mass"] > 0).astype(int) + 2 * (tors_ring & torsion).astype(int)
+    mu = np.broadcast_to(np.asarray(unsprung_mass, dtype=float), (P,))
+    out = np.empty(P)
+    for g in np.unique(key):
+        idx = np.flatnonzero(key == g)
+        if g == 0:
+            sub = None
+        elif torsion:
+            sub = [PPMD(**{kk: float(v[i]) for kk, v in pp.items()}) for i in idx]
+        else:
+            sub = tuple(pp[kk][idx] for kk in ("mass", "stiffness", "damping"))
+        md = delay_models(bha, bit, s[idx], k_c=k[idx], tau=None if tau is None else t[idx],
+                          ppmd=sub, unsprung_mass=mu[idx], torsion=torsion,
+                          linearise_delay=linearise_delay, stribeck=stribeck)
+        out[idx] = md.spectral_abscissa(**dde_kwargs)
+    return out

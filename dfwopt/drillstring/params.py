@@ -8,11 +8,14 @@ cone). Table 5.1 prints C_T in "N.s^2/rad"; the unit is N m s/rad (SPEC.md sec 4
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
+import numpy as np
+
+from ..bits import PDCBit, RollerConeBit
 from ..schema import opt, q
 
-__all__ = ["Drilling", "BHA", "PDCBit", "RollerConeBit", "PPMD", "ShockAbsorber", "rpm_to_rad_s",
+__all__ = ["Drilling", "BHA", "PDCBit", "RollerConeBit", "PPMD", "ppmd_physical", "ShockAbsorber", "rpm_to_rad_s",
            "rad_s_to_rpm"]
 
 
@@ -37,78 +40,14 @@ class BHA:
     static_load: float = q("N", 100e3, doc="static axial load W_0")
 
 
-@dataclass(frozen=True)
-class PDCBit:
-    """PDC drag bit (seed eqs 3.10-3.22, Table 5.1).
-
-    The formation stiffness is ``k_c = a zeta eps n`` (3.22): 134.4 MN/m with Table 5.1 (the
-    seed writes "134 MPa"). Setting ``formation_stiffness`` overrides it by scaling the
-    intrinsic specific energy eps, which is what varies from rock to rock; both the cutting
-    force (3.15) and the cutting torque (3.16) scale with it.
-    """
-
-    radius: float = q("m", 0.15, doc="bit radius a")
-    wearflat_length: float = q("m", 5e-3, ge=0.0, doc="wearflat length l")
-    contact_stress: float = q("Pa", 112e6, ge=0.0, doc="average contact stress sigma")
-    intrinsic_specific_energy: float = q("Pa", 160e6, doc="intrinsic specific energy eps")
-    cutting_force_inclination: float = q("1", 0.7, doc="zeta")
-    wearflat_orientation: float = q("1", 1.2, doc="gamma")
-    friction_coefficient: float = q("1", 0.06, ge=0.0, doc="mu_0")
-    n_blades: int = opt(8, ge=1, doc="number of blades n")
-    formation_stiffness: float | None = q("N/m", None, doc="k_c override")
-    friction_law: str = opt("stribeck", doc="'stribeck' (3.19) or 'coulomb'")
-
-    def _check(self):
-        if self.friction_law not in ("stribeck", "coulomb"):
-            return [("friction_law", f"must be 'stribeck' or 'coulomb', got {self.friction_law!r}")]
-        return []
-
-    @property
-    def epsilon(self) -> float:
-        """Effective intrinsic specific energy [Pa] (scaled when k_c is overridden)."""
-        if self.formation_stiffness is None:
-            return self.intrinsic_specific_energy
-        return self.formation_stiffness / (
-            self.radius * self.cutting_force_inclination * self.n_blades)
-
-    @property
-    def k_c(self) -> float:
-        """Formation (cutting) stiffness a zeta eps n [N/m] (3.22)."""
-        return self.radius * self.cutting_force_inclination * self.epsilon * self.n_blades
-
-    @property
-    def torque_per_depth(self) -> float:
-        """Cutting torque per unit depth of cut a^2/2 eps n [N m / m] (3.16, 3.20)."""
-        return 0.5 * self.radius**2 * self.epsilon * self.n_blades
-
-    @property
-    def friction_wob(self) -> float:
-        """Frictional weight on bit W_f = a l sigma [N] (3.17)."""
-        return self.radius * self.wearflat_length * self.contact_stress
-
-    def delay(self, speed_rad_s):
-        """Steady-state blade delay tau = 2 pi / (n Omega) [s]."""
-        return 2.0 * math.pi / (self.n_blades * speed_rad_s)
-
-    def with_stiffness(self, k_c: float) -> "PDCBit":
-        return replace(self, formation_stiffness=float(k_c))
-
-
-@dataclass(frozen=True)
-class RollerConeBit:
-    """Roller-cone bit on a wavy, advancing formation (seed eqs 3.23-3.27, Table 5.2)."""
-
-    radius: float = q("m", 0.15, doc="bit radius a")
-    formation_stiffness: float = q("N/m", 100e6, doc="k_c")
-    surface_amplitude: float = q("m", 1e-3, ge=0.0, doc="s_0")
-    surface_lobes: float = q("1", 1.0, doc="b")
-    rop_c1: float = q("1", 1.35e-8, gt=None, doc="c_1 (ROP law 3.27, w_d in rad/s)")
-    rop_c2: float = q("1", -1.9e-4, gt=None, doc="c_2 [m/s]")
-    friction_coefficient: float = q("1", 0.06, ge=0.0, doc="mu_0")
-
-    def rop(self, static_load: float, speed_rad_s: float) -> float:
-        """Rate of penetration c_1 W_0 sqrt(w_d) + c_2 [m/s] (3.27; about 5.7 mm/s at 180 rpm)."""
-        return self.rop_c1 * static_load * math.sqrt(speed_rad_s) + self.rop_c2
+def ppmd_physical(bha_mass, mass_ratio, natural_frequency, damping_ratio):
+    """PPMD mass [kg], stiffness [N/m] and damping [N s/m] from its ratios: ``m_f = mu m``,
+    ``k_f = m_f w_f^2``, ``c_f = 2 zeta m_f w_f`` (w_f [rad/s]). Arrays broadcast; the one place
+    for this conversion."""
+    m = np.asarray(mass_ratio, dtype=float) * np.asarray(bha_mass, dtype=float)
+    w = np.asarray(natural_frequency, dtype=float)
+    out = m, m * w**2, 2.0 * np.asarray(damping_ratio, dtype=float) * m * w
+    return tuple(a[()] if a.ndim == 0 else a for a in np.broadcast_arrays(*out))
 
 
 @dataclass(frozen=True)
@@ -131,9 +70,8 @@ class PPMD:
                     damping_ratio: float) -> "PPMD":
         """PPMD from mass ratio, natural frequency [rad/s] and damping ratio (seed sec 5.2:
         the 'universal' tuning is 0.15, 30 rad/s, 0.3)."""
-        m = mass_ratio * bha_mass
-        return cls(mass=m, stiffness=m * natural_frequency**2,
-                   damping=2.0 * damping_ratio * m * natural_frequency)
+        m, k, c = ppmd_physical(bha_mass, mass_ratio, natural_frequency, damping_ratio)
+        return cls(mass=float(m), stiffness=float(k), damping=float(c))
 
 
 @dataclass(frozen=True)

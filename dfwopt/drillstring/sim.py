@@ -49,6 +49,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..bits import NBIT
 from ..schema import q
 from . import _kernels as K
 from .metrics import Metrics
@@ -167,35 +168,11 @@ def steady_state(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s: float,
     drill-pipe wind-up K_T^-1 (C_T w_d + TOB)).
     """
     w = float(speed_rad_s)
-    if isinstance(bit, PDCBit):
-        b = bit if formation_stiffness is None else bit.with_stiffness(formation_stiffness)
-        wc = b.radius * b.cutting_force_inclination * b.epsilon
-        if bha.static_load <= b.friction_wob:
-            raise ValueError(f"bha.static_load {bha.static_load:g} N must exceed the frictional "
-                             f"WOB a l sigma = {b.friction_wob:g} N for the bit to drill")
-        d = (bha.static_load - b.friction_wob) / wc
-        mu = _mu(w, b.friction_coefficient, b.friction_law == "coulomb")
-        tob = 0.5 * b.radius**2 * b.epsilon * d + 0.5 * b.radius**2 * b.wearflat_orientation * \
-            b.wearflat_length * b.contact_stress * mu
-        rop = d * w / (2 * math.pi)
-    else:
-        rop = max(bit.rop(bha.static_load, w), 0.0)
-        d = 2 * math.pi * rop / w
-        kc = bit.formation_stiffness if formation_stiffness is None else formation_stiffness
-        tob = bha.static_load * (_mu(w, bit.friction_coefficient, False) +
-                                 math.sqrt(d / bit.radius)) * bit.radius
-    lag = (bha.torsional_damping * w + tob) / bha.torsional_stiffness
-    out = {"depth_of_cut_m": d, "rop_m_per_s": rop, "wob_n": bha.static_load, "tob_n_m": tob,
-           "drive_lag_rad": lag}
-    if not isinstance(bit, PDCBit):
-        out["static_penetration_m"] = bha.static_load / kc
+    if formation_stiffness is not None:
+        bit = bit.with_stiffness(formation_stiffness)
+    out = bit.steady_state(bha.static_load, w)
+    out["drive_lag_rad"] = (bha.torsional_damping * w + out["tob_n_m"]) / bha.torsional_stiffness
     return out
-
-
-def _mu(w, mu0, coulomb):
-    if coulomb:
-        return mu0 * float(np.sign(w))
-    return mu0 * (math.tanh(w) + 2 * w / (1 + w * w) + 0.01 * w)
 
 
 def default_step(natural_frequency_max: float, dt_max: float = 2e-3,
@@ -391,28 +368,10 @@ def _fill_parameters(pr, bha, bit, k_c, w_d, m_extra, surface, ppmd, absorber, l
     pr[K.P_WD] = w_d
     pr[K.P_SURFMEM] = 1.0 if surface == "memory" else 0.0
     w_fast = math.sqrt(k_c / pr[K.P_M])
-    if isinstance(bit, PDCBit):  # (3.13-3.19), eps scaled to the run's k_c
-        b = bit.with_stiffness(k_c)
-        pr[K.P_BIT] = 0.0
-        pr[K.P_N] = b.n_blades
-        pr[K.P_WC] = b.radius * b.cutting_force_inclination * b.epsilon
-        pr[K.P_TC] = 0.5 * b.radius**2 * b.epsilon
-        pr[K.P_WF] = b.friction_wob
-        pr[K.P_TF] = 0.5 * b.radius**2 * b.wearflat_orientation * b.wearflat_length * \
-            b.contact_stress
-        pr[K.P_MU0] = b.friction_coefficient
-        pr[K.P_COUL] = 1.0 if b.friction_law == "coulomb" else 0.0
-    else:  # roller cone (3.23-3.27)
-        rop = max(bit.rop(bha.static_load, w_d), 0.0)
-        pr[K.P_BIT] = 1.0
-        pr[K.P_N] = 1.0
-        pr[K.P_WC] = k_c
-        pr[K.P_S0] = bit.surface_amplitude
-        pr[K.P_B] = bit.surface_lobes
-        pr[K.P_ROP] = rop
-        pr[K.P_DEPTHTQ] = math.sqrt(2 * math.pi * rop / w_d / bit.radius)
-        pr[K.P_A] = bit.radius
-        pr[K.P_MU0] = bit.friction_coefficient
+    # the bit law's parameters (dfwopt.bits), eps scaled to the run's k_c
+    b = bit.with_stiffness(k_c)
+    pr[K.P_BIT:K.P_BIT + NBIT] = (b.kernel_parameters() if isinstance(b, PDCBit)
+                                  else b.kernel_parameters(bha.static_load, w_d))
     if ppmd is not None:  # (3.29-3.32)
         if not isinstance(ppmd, PPMD):
             raise ValueError(f"ppmd[{p}]: expected PPMD or None, got {type(ppmd).__name__}")

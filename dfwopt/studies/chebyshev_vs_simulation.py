@@ -52,9 +52,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .. import dde  # noqa: E402
-from ..drillstring.linear import (AXIAL_PPMD_RIGID_MODE, AXIAL_RIGID_MODE,  # noqa: E402
-                                  axial_batch, axial_ppmd_batch, onset_speed_rpm, pdc_model)
-from ..drillstring.params import BHA, PPMD, PDCBit, rpm_to_rad_s  # noqa: E402
+from ..drillstring.linear import delay_models, onset_speed_rpm  # noqa: E402
+from ..drillstring.params import BHA, PPMD, PDCBit, rad_s_to_rpm, rpm_to_rad_s  # noqa: E402
 from ..drillstring.sim import simulate  # noqa: E402
 from ..recording import atomic_write, csv_text, save_figure  # noqa: E402
 from . import grid  # noqa: E402
@@ -106,22 +105,16 @@ class LinearOnset:
 
 def _matrices(bha: BHA, bit: PDCBit, k, mass_ratio, natural_frequency, damping_ratio,
               state_delay):
-    """(A0 (C,m,m), A1 (C,m,m), rigid modes (m,1)) of the delay model at each k_c in ``k``."""
+    """(A0 (C,m,m), A1 (C,m,m), rigid modes (m,1)) of the delay model at each k_c in ``k``.
+
+    Without Stribeck damping the matrices do not depend on the speed (the delay is swept)."""
     ppmd = None if mass_ratio == 0 else PPMD.from_ratios(bha.mass, mass_ratio,
                                                          natural_frequency, damping_ratio)
-    if not state_delay:
-        if ppmd is None:
-            A0, A1, _ = axial_batch(bha.mass, k, 1.0)
-            return A0, A1, AXIAL_RIGID_MODE[:, None]
-        A0, A1, _ = axial_ppmd_batch(bha.mass, k, 1.0, ppmd.mass, ppmd.stiffness, ppmd.damping)
-        return A0, A1, AXIAL_PPMD_RIGID_MODE[:, None]
-    # without Stribeck damping the matrices do not depend on the speed (1 rad/s is a dummy)
-    models = [pdc_model(bha, bit.with_stiffness(kc), 1.0, ppmd=ppmd, torsion=True,
-                        linearise_delay=True) for kc in k]
-    if any(md.n_rigid != 1 for md in models):
+    if state_delay and bha.torsional_stiffness <= 0:
         raise ValueError("bha.torsional_stiffness: must be > 0 (one rigid mode expected)")
-    return (np.stack([md.A0 for md in models]), np.stack([md.A1[0] for md in models]),
-            models[0].rigid_modes)
+    md = delay_models(bha, bit, tau=1.0, k_c=k, ppmd=ppmd, torsion=state_delay,
+                      linearise_delay=state_delay)
+    return md.A0, md.A1, md.rigid_modes[0]
 
 
 def linear_onset_rpm(k_c, bha: BHA | None = None, bit: PDCBit | None = None,
@@ -165,18 +158,18 @@ def linear_onset_rpm(k_c, bha: BHA | None = None, bit: PDCBit | None = None,
         raise ValueError(f"mass_ratio: must be >= 0, got {mass_ratio}")
     if not 0 < rel_step < 0.5:
         raise ValueError(f"rel_step: must be in (0, 0.5), got {rel_step}")
-    n = bit.n_blades
     A0, A1, R = _matrices(bha, bit, k, mass_ratio, natural_frequency, damping_ratio,
                           state_delay)
     g = dde.stability_grid(A0, A1, np.array([1.0]), n_rigid=1, rigid_modes=R)
     ok = np.isfinite(g.onset_delay) & (g.onset_delay > 0)
-    onset = np.where(ok, 60.0 / (n * np.where(ok, g.onset_delay, 1.0)), np.nan)
+    onset = np.where(ok, rad_s_to_rpm(bit.speed_for_delay(np.where(ok, g.onset_delay, 1.0))),
+                     np.nan)
     below = np.full(k.size, np.nan)
     above = np.full(k.size, np.nan)
     if ok.any():
         idx = np.flatnonzero(ok)
         for f, out in ((1.0 - rel_step, below), (1.0 + rel_step, above)):
-            tau = 60.0 / (n * f * onset[idx])
+            tau = bit.delay(f * rpm_to_rad_s(onset[idx]))
             out[idx] = dde.spectral_abscissa_batch(A0[idx], A1[idx], tau, n_rigid=1,
                                                    rigid_modes=R)
     return LinearOnset(k, onset, below, above, float(rel_step))

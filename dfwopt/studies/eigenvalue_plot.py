@@ -24,8 +24,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .. import dde  # noqa: E402
-from ..drillstring.linear import axial_ppmd_batch, pdc_model  # noqa: E402
-from ..drillstring.params import BHA, PPMD, PDCBit, rpm_to_rad_s  # noqa: E402
+from ..drillstring.linear import delay_models, pdc_model  # noqa: E402
+from ..drillstring.params import BHA, PPMD, PDCBit, ppmd_physical, rpm_to_rad_s  # noqa: E402
 from ..recording import atomic_write  # noqa: E402
 from ..report import Doc  # noqa: E402
 
@@ -37,10 +37,9 @@ def minimum_stabilising_ratio(bha_mass, k_c, tau, natural_frequency, damping_rat
     """Smallest of ``ratios`` whose PPMD gives a negative abscissa (nan if none), and all
     abscissas [1/s] (4-state axial model, batch)."""
     ratios = np.asarray(ratios, float)
-    mf = ratios * bha_mass
-    A0, A1, t = axial_ppmd_batch(bha_mass, k_c, tau, mf, mf * natural_frequency**2,
-                                 2 * damping_ratio * mf * natural_frequency)
-    alpha = dde.spectral_abscissa_batch(A0, A1, t, n_rigid=1)
+    alpha = delay_models(BHA(mass=bha_mass), PDCBit(), tau=tau, k_c=k_c,
+                         ppmd=ppmd_physical(bha_mass, ratios, natural_frequency,
+                                            damping_ratio)).spectral_abscissa()
     ok = np.flatnonzero(alpha < 0)
     return (float(ratios[ok[0]]) if ok.size else math.nan), alpha
 

@@ -22,7 +22,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .. import dde  # noqa: E402
-from ..drillstring.linear import axial_batch, axial_ppmd_batch, onset_speed_rpm  # noqa: E402
+from ..drillstring import linear  # noqa: E402
+from ..drillstring.linear import onset_speed_rpm  # noqa: E402
+from ..drillstring.params import BHA, PDCBit, ppmd_physical, rad_s_to_rpm, rpm_to_rad_s  # noqa: E402
 from ..recording import atomic_write, csv_text, save_figure  # noqa: E402
 from . import grid  # noqa: E402
 from ..report import Doc  # noqa: E402
@@ -48,11 +50,12 @@ class Chart:
     consistent: np.ndarray
 
 
-def _models(bha_mass, k_c, tau, ratio, wn, zeta):
-    if ratio == 0:
-        return axial_batch(bha_mass, k_c, tau)
-    mf = ratio * bha_mass
-    return axial_ppmd_batch(bha_mass, k_c, tau, mf, mf * wn**2, 2.0 * zeta * mf * wn)
+def _models(bha_mass, k_c, ratio, wn, zeta, n_blades):
+    """A0, A1 (C, m, m) of the axial delay model at each k_c (the chart sweeps the delay)."""
+    ppmd = None if ratio == 0 else ppmd_physical(bha_mass, ratio, wn, zeta)
+    md = linear.delay_models(BHA(mass=bha_mass), PDCBit(n_blades=n_blades), tau=1.0, k_c=k_c,
+                             ppmd=ppmd)
+    return md.A0, md.A1
 
 
 def chart(stiffness_n_per_m, speeds_rpm, mass_ratios, bha_mass: float = 87_000.0,
@@ -83,16 +86,17 @@ def chart(stiffness_n_per_m, speeds_rpm, mass_ratios, bha_mass: float = 87_000.0
         raise ValueError("speeds_rpm: must be finite and > 0")
     if np.any(ratios < 0):
         raise ValueError("mass_ratios: must be >= 0")
-    tau = 60.0 / (n_blades * rpm)
+    bit = PDCBit(n_blades=n_blades)
+    tau = bit.delay(rpm_to_rad_s(rpm))
     stable = np.empty((ratios.size, k.size, rpm.size), bool)
     onset = np.empty((ratios.size, k.size))
     consistent = np.empty((ratios.size, k.size), bool)
     for i, r in enumerate(ratios):
-        A0, A1, _ = _models(bha_mass, k, 1.0, r, natural_frequency, damping_ratio)
+        A0, A1 = _models(bha_mass, k, r, natural_frequency, damping_ratio, n_blades)
         g = dde.stability_grid(A0, A1, tau, n_rigid=1)
         stable[i] = g.stable
         onset[i] = np.where(np.isfinite(g.onset_delay) & (g.onset_delay > 0),
-                            60.0 / (n_blades * g.onset_delay), np.nan)
+                            rad_s_to_rpm(bit.speed_for_delay(g.onset_delay)), np.nan)
         consistent[i] = g.consistent
     return Chart(ratios, k, rpm, stable, onset, consistent)
 
@@ -113,10 +117,10 @@ def check_sample(ch: Chart, n: int, seed: int = 0, bha_mass: float = 87_000.0,
         sel = ir == i
         if not sel.any():
             continue
-        tau = 60.0 / (n_blades * ch.speeds_rpm[it[sel]])
-        A0, A1, tau = _models(bha_mass, ch.stiffness_n_per_m[ic[sel]], tau, r,
-                              natural_frequency, damping_ratio)
-        alpha[sel] = dde.spectral_abscissa_batch(A0, A1, tau, n_rigid=1)
+        ppmd = None if r == 0 else ppmd_physical(bha_mass, r, natural_frequency, damping_ratio)
+        alpha[sel] = linear.abscissa(BHA(mass=bha_mass), PDCBit(n_blades=n_blades),
+                                     rpm_to_rad_s(ch.speeds_rpm[it[sel]]),
+                                     k_c=ch.stiffness_n_per_m[ic[sel]], ppmd=ppmd)
     fast = ch.stable[ir, ic, it]
     near = np.abs(alpha) <= 1e-6
     dis = (~near) & (fast != (alpha < 0))

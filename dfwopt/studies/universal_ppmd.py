@@ -45,9 +45,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .. import dde  # noqa: E402
-from ..drillstring.linear import axial_batch, axial_ppmd_batch  # noqa: E402
-from ..drillstring.params import BHA, PPMD, PDCBit, RollerConeBit, rpm_to_rad_s  # noqa: E402
+from ..drillstring import linear  # noqa: E402
+from ..drillstring.params import (BHA, PPMD, PDCBit, RollerConeBit, ppmd_physical,  # noqa: E402
+                                  rpm_to_rad_s)
 from ..drillstring.sim import simulate  # noqa: E402
 from ..recording import atomic_write, csv_text, save_figure  # noqa: E402
 from . import grid  # noqa: E402
@@ -147,20 +147,9 @@ def pdc_abscissa(bha_mass: float, k_c, speed_rpm, sprung_ratio, unsprung_ratio,
         raise ValueError("speed_rpm: must be > 0")
     if np.any(rs < 0) or np.any(ru < 0):
         raise ValueError("sprung_ratio, unsprung_ratio: must be >= 0")
-    tau = 60.0 / (n_blades * rpm)
-    m = bha_mass * (1.0 + ru)
-    out = np.empty(k.shape)
-    bare = rs == 0
-    if bare.any():
-        A0, A1, t = axial_batch(m[bare], k[bare], tau[bare])
-        out[bare] = dde.spectral_abscissa_batch(A0, A1, t, n_rigid=1)
-    if (~bare).any():
-        mf = rs[~bare] * bha_mass
-        A0, A1, t = axial_ppmd_batch(m[~bare], k[~bare], tau[~bare], mf,
-                                     mf * natural_frequency**2,
-                                     2.0 * damping_ratio * mf * natural_frequency)
-        out[~bare] = dde.spectral_abscissa_batch(A0, A1, t, n_rigid=1)
-    return out
+    mf, kf, cf = ppmd_physical(bha_mass, rs, natural_frequency, damping_ratio)
+    return linear.abscissa(BHA(mass=bha_mass), PDCBit(n_blades=n_blades), rpm_to_rad_s(rpm),
+                           k_c=k, ppmd=(mf, kf, cf), unsprung_mass=ru * bha_mass)
 
 
 def roller_cone_abscissa(bha_mass: float, k_c, sprung_ratio, unsprung_ratio,
@@ -173,16 +162,14 @@ def roller_cone_abscissa(bha_mass: float, k_c, sprung_ratio, unsprung_ratio,
     """
     k, rs, ru = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, float))
                                       for a in (k_c, sprung_ratio, unsprung_ratio)))
-    m = bha_mass * (1.0 + ru)
+    mf, kf, cf = ppmd_physical(bha_mass, rs, natural_frequency, damping_ratio)
+    bha, bit = BHA(mass=bha_mass), PDCBit()
     out = np.empty(k.shape)
-    for i in range(k.size):
-        if rs[i] == 0:
-            A0, _, _ = axial_batch(m[i], k[i], 1.0)
-        else:
-            mf = rs[i] * bha_mass
-            A0, _, _ = axial_ppmd_batch(m[i], k[i], 1.0, mf, mf * natural_frequency**2,
-                                        2.0 * damping_ratio * mf * natural_frequency)
-        out[i] = np.linalg.eigvals(A0[0]).real.max()   # A0 alone: the contact is k_c x
+    for i in range(k.size):  # A0 alone (tau is a dummy): the contact is k_c x, undelayed
+        md = linear.delay_models(bha, bit, tau=1.0, k_c=k[i],
+                                 ppmd=None if rs[i] == 0 else (mf[i], kf[i], cf[i]),
+                                 unsprung_mass=ru[i] * bha_mass)
+        out[i] = np.linalg.eigvals(md.A0[0]).real.max()
     return out
 
 
@@ -202,8 +189,8 @@ def roller_cone_forced_velocity(bha_mass: float, bit: RollerConeBit, k_c, speed_
                                                      unsprung_ratio)))
     w = bit.surface_lobes * rpm_to_rad_s(rpm)
     m = bha_mass * (1.0 + ru)
-    mf = rs * bha_mass
-    Z = mf * natural_frequency**2 + 1j * w * 2.0 * damping_ratio * mf * natural_frequency
+    mf, kf, cf = ppmd_physical(bha_mass, rs, natural_frequency, damping_ratio)
+    Z = kf + 1j * w * cf
     with np.errstate(divide="ignore", invalid="ignore"):
         absorber = np.where(mf > 0, -mf * w**2 * Z / (Z - mf * w**2), 0.0)
     D = k - m * w**2 + absorber
@@ -532,7 +519,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     n_unstable = sum(tab[("pdc", ini0, kc, s, 0.0)][2] > 0 for kc in kcs for s in speeds)
     on0 = linear_onset_rpm(kcs, bha, bits["pdc"]).onset_rpm
     on15 = linear_onset_rpm(kcs, bha, bits["pdc"], 0.15, wn, zeta).onset_rpm
-    f_cycle = np.sqrt(2.0 * np.asarray(kcs) / bha.mass) / (2 * np.pi)
+    f_cycle = linear.onset_frequency(kcs, bha.mass) / (2 * np.pi)
     worse = [f"{kc / 1e6:g} MN/m, {s:g} rpm, {r:g}, `{i}`" for i in initials for kc in kcs
              for s in speeds for r in ratios if tab[("pdc", i, kc, s, r)][1] < -1.0]
     doc.h("Differences from the seed, explained")
