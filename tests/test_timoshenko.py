@@ -1,0 +1,242 @@
+"""Tests of dfwopt.timoshenko: ROSS golden matrices, closed-form frequencies, gyroscopics.
+
+DOF mapping to ROSS: ROSS 2.3.0's ``ShaftElement`` orders each node ``x, y, z, alpha, beta,
+theta`` (alpha about x, beta about y, theta torsion), node 0 then node 1, with the same signs
+(``beta = du_x/dz``, ``alpha = -du_y/dz``, gyroscopic term ``+Omega G q'``). That is exactly
+:data:`dfwopt.timoshenko.DOF_NAMES`, so the mapping is the identity permutation with no sign
+changes, and every entry agrees (no term differs by formulation for a uniform element: both
+are Nelson's element with Cowper's shear coefficient; ROSS's taper terms vanish).
+"""
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from dfwopt.timoshenko import (DOF_NAMES, ElementMatrices, element_matrices, section_properties,
+                               shear_coefficient)
+
+GOLDEN = Path(__file__).parent / "data" / "ross_shaft_element.json"
+E, G_S, RHO = 207e9, 79.3e9, 7850.0
+IN = 0.0254
+
+
+def _dense(triplets):
+    a = np.zeros((12, 12))
+    for i, j, v in triplets:
+        a[i, j] = v
+    return a
+
+
+def _golden():
+    return json.loads(GOLDEN.read_text())
+
+
+@pytest.mark.parametrize("case", [c["name"] for c in _golden()["cases"]])
+def test_matches_ross_shaft_element(case):
+    data = _golden()
+    assert data["ross_version"] == "2.3.0"
+    assert tuple(data["dof_order"]) == ("x", "y", "z", "alpha", "beta", "theta")
+    assert DOF_NAMES == ("u_x", "u_y", "u_z", "theta_x", "theta_y", "theta_z")
+    c = next(c for c in data["cases"] if c["name"] == case)
+    m = data["material"]
+    kappa = math.inf
+    if c["shear_effects"]:
+        kappa = shear_coefficient(c["outer_diameter_m"], c["inner_diameter_m"],
+                                  m["poisson_ratio"])
+        assert kappa == pytest.approx(c["kappa"], rel=1e-13)      # ROSS: Cowper too
+    # default kappa (from nu = E/(2G) - 1) is the one ROSS used
+    el = element_matrices(c["length_m"], c["outer_diameter_m"], c["inner_diameter_m"],
+                          m["youngs_modulus_pa"], m["shear_modulus_pa"],
+                          m["density_kg_per_m3"], None if c["shear_effects"] else kappa)
+    for key, ours in (("M", el.mass), ("K", el.stiffness), ("G", el.gyroscopic)):
+        ref = _dense(c[key])
+        scale = np.abs(ref).max()
+        nz = ref != 0
+        # every non-zero entry to 1e-8 relative, and nothing where ROSS has zeros
+        rel = np.abs(ours[nz] - ref[nz]) / np.abs(ref[nz])
+        assert rel.max() < 1e-8, (key, rel.max())
+        assert np.abs(ours[~nz]).max() <= 1e-14 * scale, key
+
+
+def test_element_structure():
+    el = element_matrices(0.8, 0.18, 0.076, E, G_S, RHO)
+    assert isinstance(el, ElementMatrices)
+    for a in (el.mass, el.stiffness, el.gyroscopic):
+        assert a.shape == (12, 12) and a.dtype == np.float64
+    np.testing.assert_array_equal(el.mass, el.mass.T)
+    np.testing.assert_array_equal(el.stiffness, el.stiffness.T)
+    np.testing.assert_array_equal(el.gyroscopic, -el.gyroscopic.T)
+    assert np.linalg.eigvalsh(el.mass).min() > 0
+    ev = np.linalg.eigvalsh(el.stiffness)
+    assert np.sum(np.abs(ev) < 1e-9 * ev.max()) == 6              # six rigid-body modes
+    A, I, J = section_properties(0.18, 0.076)
+    # rigid translations carry the element mass, rigid spin its polar inertia
+    for k in (0, 1, 2):
+        e = np.zeros(12)
+        e[[k, k + 6]] = 1.0
+        assert e @ el.mass @ e == pytest.approx(RHO * A * 0.8, rel=1e-13)
+        assert np.abs(el.stiffness @ e).max() < 1e-6
+    e = np.zeros(12)
+    e[[5, 11]] = 1.0
+    assert e @ el.mass @ e == pytest.approx(RHO * J * 0.8, rel=1e-13)
+    # rigid rotation about x: u_y = -theta z, theta_x = theta -> rho (A L^3/3 + I L)
+    e = np.zeros(12)
+    e[[3, 9]] = 1.0
+    e[7] = -0.8
+    assert e @ el.mass @ e == pytest.approx(RHO * (A * 0.8**3 / 3 + I * 0.8), rel=1e-12)
+    assert np.abs(el.stiffness @ e).max() < 1e-12 * np.abs(el.stiffness).max()
+
+
+def test_shear_coefficient_limits():
+    assert shear_coefficient(1.0, 0.0, 0.3) == pytest.approx(6 * 1.3 / 8.8, rel=1e-15)
+    # thin tube: 2 (1 + nu)/(4 + 3 nu)   (Cowper 1966)
+    assert shear_coefficient(1.0, 0.99999, 0.3) == pytest.approx(2 * 1.3 / 4.9, rel=1e-8)
+    # scale-free, decreasing with the bore
+    assert shear_coefficient(7.08, 3.0, 0.3) == shear_coefficient(7.08 * IN, 3.0 * IN, 0.3)
+    assert shear_coefficient(1, 0.8, 0.3) < shear_coefficient(1, 0.4, 0.3) < 0.8864
+
+
+# --------------------------------------------------------------------------------------------
+# closed-form frequencies of uniform beams
+# --------------------------------------------------------------------------------------------
+
+def _assemble(n, L, D, d, kappa=None, E_=E, G_=G_S):
+    le = L / n
+    el = element_matrices(le, D, d, E_, G_, RHO, kappa)
+    N = 6 * (n + 1)
+    M, K, G = (np.zeros((N, N)) for _ in range(3))
+    for e in range(n):
+        s = slice(6 * e, 6 * e + 12)
+        M[s, s] += el.mass
+        K[s, s] += el.stiffness
+        G[s, s] += el.gyroscopic
+    return M, K, G
+
+
+def _freqs(M, K, keep, n_rigid=0, k=5):
+    w2 = sla.eigh(K[np.ix_(keep, keep)], M[np.ix_(keep, keep)], eigvals_only=True)
+    return np.sqrt(np.abs(w2[n_rigid:n_rigid + k]))
+
+
+def _dofs(n, names, drop=()):
+    idx = [6 * i + DOF_NAMES.index(nm) for i in range(n + 1) for nm in names]
+    return sorted(set(idx) - set(drop))
+
+
+@pytest.mark.parametrize("bc", ["free-free", "clamped-free"])
+def test_axial_and_torsional_closed_form(bc):
+    n, L, D, d = 100, 30.0, 0.18, 0.076        # linear bar elements: error ~ (k h)^2/24
+    M, K, _ = _assemble(n, L, D, d)
+    j = np.arange(1, 6)
+    for name, c in (("u_z", math.sqrt(E / RHO)), ("theta_z", math.sqrt(G_S / RHO))):
+        if bc == "free-free":
+            f = _freqs(M, K, _dofs(n, [name]), n_rigid=1)
+            exact = j * math.pi * c / L
+        else:
+            f = _freqs(M, K, _dofs(n, [name], drop=[DOF_NAMES.index(name)]))
+            exact = (2 * j - 1) * math.pi * c / (2 * L)
+        np.testing.assert_allclose(f, exact, rtol=5e-3)
+        assert abs(f[0] / exact[0] - 1) < 1e-4
+
+
+# Euler-Bernoulli beta_n L (Blevins, Formulas for natural frequency, Table 8-1)
+BETA_L = {"free-free": [4.730040745, 7.853204624, 10.99560784, 14.13716549],
+          "clamped-free": [1.875104069, 4.694091133, 7.854757438, 10.99554073]}
+
+
+@pytest.mark.parametrize("bc", ["free-free", "clamped-free"])
+def test_bending_euler_bernoulli_slender(bc):
+    n, L, D, d = 60, 36.0, 0.18, 0.076        # L/D = 200: shear and rotary inertia < 0.1 %
+    M, K, _ = _assemble(n, L, D, d)
+    A, I, _ = section_properties(D, d)
+    exact = np.array(BETA_L[bc]) ** 2 * math.sqrt(E * I / (RHO * A * L**4))
+    keep = _dofs(n, ["u_x", "theta_y"], drop=[0, 4] if bc == "clamped-free" else [])
+    f = _freqs(M, K, keep, n_rigid=2 if bc == "free-free" else 0, k=4)
+    np.testing.assert_allclose(f, exact, rtol=5e-3)
+    # the y-z plane (u_y, theta_x, rotations with the opposite sign) is the same
+    keep_y = _dofs(n, ["u_y", "theta_x"], drop=[1, 3] if bc == "clamped-free" else [])
+    fy = _freqs(M, K, keep_y, n_rigid=2 if bc == "free-free" else 0, k=4)
+    np.testing.assert_allclose(fy, f, rtol=1e-7)
+
+
+def _timoshenko_ss(k, A, I, kappa, rho=RHO, E_=E, G_=G_S):
+    """Exact Timoshenko frequency of a simply supported beam with wavenumber k = n pi/L."""
+    a = rho**2 * I / (kappa * G_)
+    b = -(rho * A + rho * I * k**2 * (1.0 + E_ / (kappa * G_)))
+    c = E_ * I * k**4
+    return math.sqrt((-b - math.sqrt(b * b - 4 * a * c)) / (2 * a))
+
+
+def test_bending_timoshenko_stubby_simply_supported():
+    n, L, D, d = 40, 1.2, 0.18, 0.076         # L/D = 6.7: shear lowers mode 3 by ~30 %
+    M, K, _ = _assemble(n, L, D, d)
+    A, I, _ = section_properties(D, d)
+    kappa = shear_coefficient(D, d, E / (2 * G_S) - 1)
+    keep = _dofs(n, ["u_x", "theta_y"], drop=[0, 6 * n])
+    f = _freqs(M, K, keep, k=3)
+    exact = np.array([_timoshenko_ss(j * math.pi / L, A, I, kappa) for j in (1, 2, 3)])
+    eb = np.array([(j * math.pi / L) ** 2 * math.sqrt(E * I / (RHO * A)) for j in (1, 2, 3)])
+    assert exact[2] < 0.8 * eb[2]             # a real Timoshenko check, not a slender one
+    np.testing.assert_allclose(f, exact, rtol=5e-3)
+    assert abs(f[0] / exact[0] - 1) < 1e-4
+
+
+def test_gyroscopic_whirl_of_spinning_rayleigh_shaft():
+    """Simply supported Rayleigh shaft: ``E I k^4 = rho A w^2 + rho I k^2 w^2 -/+ rho I_p k^2
+    Omega w``; forward whirl (orbit turning with the spin) is stiffened."""
+    n, L, D, d = 30, 1.2, 0.18, 0.0
+    M, K, G = _assemble(n, L, D, d, kappa=math.inf)
+    A, I, J = section_properties(D, d)
+    Omega = 3000.0                            # rad/s
+    keep = _dofs(n, ["u_x", "u_y", "theta_x", "theta_y"], drop=[0, 1, 6 * n, 6 * n + 1])
+    m_, k_, g_ = (a[np.ix_(keep, keep)] for a in (M, K, G))
+    nq = len(keep)
+    Z, Id = np.zeros((nq, nq)), np.eye(nq)
+    lam, V = sla.eig(np.block([[Z, Id], [-k_, -Omega * g_]]), np.block([[Id, Z], [Z, m_]]))
+    pos = lam.imag > 0
+    lam, V = lam[pos], V[:nq, pos]
+    order = np.argsort(lam.imag)
+    lam, V = lam[order], V[:, order]
+    assert np.abs(lam.real).max() < 1e-6 * np.abs(lam).max()       # conservative
+    k = math.pi / L
+    # roots of (rho A + rho I k^2) w^2 -/+ rho J k^2 Omega w - E I k^4 = 0
+    a, b, c = RHO * A + RHO * I * k**2, RHO * J * k**2 * Omega, E * I * k**4
+    w_f = (b + math.sqrt(b * b + 4 * a * c)) / (2 * a)
+    w_b = (-b + math.sqrt(b * b + 4 * a * c)) / (2 * a)
+    assert w_f / w_b > 1.05
+    np.testing.assert_allclose(lam.imag[:2], [w_b, w_f], rtol=5e-4)
+    ix, iy = keep.index(6 * (n // 2)), keep.index(6 * (n // 2) + 1)
+    # forward: u_x + i u_y ~ e^{i w t}, so v_y = -i v_x; backward: v_y = +i v_x
+    assert V[iy, 1] / V[ix, 1] == pytest.approx(-1j, abs=1e-6)
+    assert V[iy, 0] / V[ix, 0] == pytest.approx(1j, abs=1e-6)
+
+
+# --------------------------------------------------------------------------------------------
+# bad input
+# --------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kwargs,key", [
+    (dict(inner_diameter=0.2), "inner_diameter"),
+    (dict(inner_diameter=0.18), "inner_diameter"),
+    (dict(length=0.0), "length"),
+    (dict(length=-1.0), "length"),
+    (dict(outer_diameter=math.nan), "outer_diameter"),
+    (dict(density=0.0), "density"),
+    (dict(youngs_modulus=-1.0), "youngs_modulus"),
+    (dict(shear_modulus=1e9), "shear_modulus"),       # nu = E/2G - 1 >> 0.5
+    (dict(shear_coefficient=0.0), "shear_coefficient"),
+])
+def test_bad_input_names_the_key(kwargs, key):
+    args = dict(length=1.0, outer_diameter=0.18, inner_diameter=0.076, youngs_modulus=E,
+                shear_modulus=G_S, density=RHO)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=f"^{key}:"):
+        element_matrices(**args)
+
+
+def test_shear_coefficient_bad_poisson():
+    with pytest.raises(ValueError, match="^poisson_ratio:"):
+        shear_coefficient(0.18, 0.076, 0.7)
