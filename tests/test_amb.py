@@ -203,14 +203,22 @@ def test_gain_nlp_meets_its_constraints():
         assert -spectral_abscissa(loop.subsystem_matrix(part)) >= SPEC.decay_rate * (1 - 1e-6)
     for name, c in d.constraints.items():
         if c.get("sense", "<=") == "<=":
-            assert c["value"] <= c["limit"] + 1e-6 * max(1.0, abs(c["limit"])), name
+            assert c["value"] <= c["bound"] + 1e-6 * max(1.0, abs(c["bound"])), name
         else:
-            assert c["value"] >= c["limit"] * (1 - 1e-6), name
+            assert c["value"] >= c["bound"] * (1 - 1e-6), name
     assert d.constraints["sensitivity_z"]["value"] <= SPEC.max_sensitivity + 1e-6
     # the objective moved the design: stiffer than Table 5.7 in both subsystems
     assert d.radial_gp > SPEC.radial.proportional_gain
     assert d.axial_gd > SPEC.axial.derivative_gain  # Table 5.7 axial decays at 7 1/s only
-    assert d.constraints["gain_range_radial_gp"]["binding"]  # max stiffness: at the box
+    # max stiffness is held back by the damping asked of the rigid-body modes (AF <= 2.5,
+    # critically damped in API's sense), at the design speed and with the notch held at the
+    # bottom of the operating range: some decay-rate constraint binds, and every rotor mode
+    # of the radial loop at the design speed is at least that damped
+    assert any(c["binding"] for n, c in d.constraints.items() if n.startswith("decay_rate_"))
+    lam = np.linalg.eigvals(loop.subsystem_matrix(RADIAL))
+    rotor_modes = lam[np.abs(lam) < 2 * np.pi * 400]       # the rigid modes: < 400 Hz
+    zeta = -rotor_modes.real / np.abs(rotor_modes)
+    assert zeta.min() >= SPEC.rotordynamics.rigid_mode_damping_ratio * (1 - 1e-3)
 
 
 def test_dominant_component_of_a_whirl_and_of_a_drifting_vibration():
@@ -327,7 +335,7 @@ def test_stage_quick_accepts_a_certified_verified_design():
     res = run_amb_stage(SPEC, ROTOR, quick=True)
     d = res.to_dict()
     for k in ("radial", "axial"):
-        assert set(d[k]) == {"gp", "gd", "stiffness_n_per_m", "damping_n_s_per_m"}
+        assert set(d[k]) == {"gp", "gd_s", "stiffness_n_per_m", "damping_n_s_per_m"}
     assert d["certificate"]["passed"] and d["certificate"]["margin_per_s"] > 0
     assert d["decay_rate_per_s"] >= SPEC.decay_rate * (1 - 1e-6)
     v = d["verification"]
@@ -383,3 +391,23 @@ def test_stage_default_mode_with_certificate_of_every_subsystem():
     assert res.certificate["radial"]["passed"] and res.certificate["axial"]["passed"]
     assert res.sensitivity["iso_14839_zone_radial"] in ("A", "B")
     assert res.verification["simulated_time_s"] == SPEC.duration
+
+
+def test_split_certificate_certifies_two_groups_at_their_own_rates():
+    """A lightly damped pair (decay 2 1/s at 8,000 rad/s) coupled to fast well-damped modes:
+    certified as decoupled subsystems, the whole loop gets min(alpha_1, alpha_2), re-checked
+    on the whole matrix; asking more than the slow pair's decay fails."""
+    from dfwopt.amb.certificate import certify_decay_rate_split
+    rng = np.random.default_rng(3)
+    blocks_ = [np.array([[-2.0, 8000.0], [-8000.0, -2.0]])]
+    for _ in range(6):
+        s, w = -rng.uniform(60, 400), rng.uniform(50, 3000)
+        blocks_.append(np.array([[s, w], [-w, s]]))
+    D = scipy.linalg.block_diag(*blocks_)
+    T = np.eye(D.shape[0]) + 0.2 * rng.standard_normal(D.shape)
+    A = T @ D @ np.linalg.inv(T)
+    slow = lambda z: abs(abs(z.imag) - 8000.0) < 1.0  # noqa: E731
+    c = certify_decay_rate_split(A, slow, (1.5, 40.0))
+    assert c.passed and c.alpha_per_s == 1.5 and c.certified_decay_rate_per_s >= 1.5
+    assert c.n_states == A.shape[0] and "2 states" in c.solver_status
+    assert not certify_decay_rate_split(A, slow, (2.5, 40.0)).passed

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-__all__ = ["Certificate", "certify_decay_rate"]
+__all__ = ["Certificate", "certify_decay_rate", "certify_decay_rate_split"]
 
 
 @dataclass(frozen=True)
@@ -124,3 +124,102 @@ def certify_decay_rate(A: np.ndarray, alpha: float, *, check_tol: float = 0.5) -
     lmi_max = lmi_robust
     return Certificate(bool(ok), float(alpha), float(alpha + margin), float(margin), lmi_max,
                        pmin, pmax, n, status, dt, schur_residual)
+
+
+def _lmi(Ab: np.ndarray, alpha: float):
+    """Solve the normalised LMI of the module docstring for ``Ab``: ``(P_b or None, status,
+    seconds)``."""
+    import cvxpy as cp
+    n = Ab.shape[0]
+    P = cp.Variable((n, n), symmetric=True)
+    t = cp.Variable()
+    Ia = np.eye(n)
+    lmi = Ab.T @ P + P @ Ab + 2.0 * alpha * P
+    prob = cp.Problem(cp.Minimize(t), [P >> Ia, 0.5 * (lmi + lmi.T) << -Ia, P << t * Ia])
+    t0 = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            prob.solve(solver=cp.CLARABEL)
+        status = str(prob.status)
+    except cp.error.SolverError as exc:
+        status = f"solver_error: {exc}"
+    dt = time.perf_counter() - t0
+    if P.value is None:
+        return None, status, dt
+    return 0.5 * (P.value + P.value.T), status, dt
+
+
+def certify_decay_rate_split(A: np.ndarray, select, alphas, *, check_tol: float = 0.5):
+    """Certify a loop whose modes need different decay rates, by decoupled subsystems.
+
+    ``select(lambda) -> bool`` picks the eigenvalues of group 1 (e.g. the bending modes), the
+    rest are group 2; ``alphas = (alpha_1, alpha_2)``. The balanced matrix's real Schur form
+    is ordered (group 1 first) and block-diagonalised by the Sylvester equation
+    ``U_11 X - X U_22 = -U_12`` (``T = [[I, X], [0, I]]``); each block, balanced again, gets its
+    own small LMI (Clarabel: two SDPs of the blocks' sizes instead of one of the whole). The
+    block-diagonal ``P = diag(P_1, P_2)`` is then re-checked on the *whole* transformed matrix,
+    its transformation residual ``E`` included as in :func:`certify_decay_rate`, so the result
+    certifies the whole loop at ``min(alpha_1, alpha_2)`` (and each group at its own rate up
+    to the coupling ``E``).
+
+    Returns
+    -------
+    Certificate
+        ``n_states`` is the whole size; ``solver_status`` joins the blocks' statuses with their
+        sizes.
+    """
+    A = np.asarray(A, dtype=float)
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or not np.all(np.isfinite(A)):
+        raise ValueError("A must be a finite square matrix")
+    a1, a2 = (float(a) for a in alphas)
+    if not (a1 >= 0 and a2 >= 0):
+        raise ValueError(f"alphas must be >= 0, got {alphas!r}")
+    n = A.shape[0]
+    A1, _ = scipy.linalg.matrix_balance(A, permute=False)
+    U, Z, k = scipy.linalg.schur(A1, output="real", sort=lambda re, im: bool(
+        select(complex(re, im))))
+    if k in (0, n):   # one group only: the plain certificate
+        return certify_decay_rate(A, a1 if k == n else a2, check_tol=check_tol)
+    X = scipy.linalg.solve_sylvester(U[:k, :k], -U[k:, k:], -U[:k, k:])
+    T = np.eye(n)
+    T[:k, k:] = X
+    Ti = np.eye(n)
+    Ti[:k, k:] = -X
+    B = Ti @ U @ T
+    blocks, scales = [], []
+    for sl in (slice(0, k), slice(k, n)):
+        _, (d, _) = scipy.linalg.matrix_balance(B[sl, sl], permute=False, separate=True)
+        scales.append(d)
+        blocks.append(B[sl, sl] * d[None, :] / d[:, None])
+    d = np.concatenate(scales)
+    Ab = np.zeros((n, n))
+    Ab[:k, :k], Ab[k:, k:] = blocks
+    # the loop in these coordinates, exactly as computed: Ab + E
+    full = (Ti @ (Z.T @ A1 @ Z) @ T) * d[None, :] / d[:, None]
+    E = full - Ab
+    e_norm = float(np.linalg.norm(E, 2))
+    Ps, statuses, dt = [], [], 0.0
+    for blk, a in zip(blocks, (a1, a2)):
+        Pb, st, t = _lmi(blk, a)
+        dt += t
+        statuses.append(f"{st} ({blk.shape[0]} states)")
+        if Pb is None:
+            nan = float("nan")
+            return Certificate(False, min(a1, a2), nan, nan, nan, nan, nan, n,
+                               "; ".join(statuses), dt, e_norm / max(
+                                   float(np.linalg.norm(Ab, 2)), 1e-300))
+        Ps.append(Pb)
+    P = np.zeros((n, n))
+    P[:k, :k], P[k:, k:] = Ps
+    alpha = min(a1, a2)
+    L = Ab.T @ P + P @ Ab + 2.0 * alpha * P
+    lmi_max = float(np.linalg.eigvalsh(0.5 * (L + L.T)).max())
+    pe = np.linalg.eigvalsh(P)
+    pmin, pmax = float(pe.min()), float(pe.max())
+    lmi_robust = lmi_max + 2.0 * pmax * e_norm
+    ok = lmi_robust <= -check_tol and pmin >= check_tol
+    margin = -lmi_robust / (2.0 * pmax) if pmax > 0 else float("nan")
+    return Certificate(bool(ok), alpha, float(alpha + margin), float(margin), lmi_robust, pmin,
+                       pmax, n, "; ".join(statuses), dt,
+                       e_norm / max(float(np.linalg.norm(Ab, 2)), 1e-300))

@@ -1,23 +1,21 @@
-"""Figures of the levitation loop: the seed's set (Figs 5.48-5.74).
+"""Figures of the levitation loop: the seed's set (Figs 5.48-5.74), and the flexible rotor's
+Campbell diagram, mode shapes and dynamic stiffness (SPEC.md sec 7.3).
 
-Every function takes plain arrays or a :class:`~dfwopt.amb.levitation.LevitationRun`, writes
-one PNG and returns its path. Matplotlib's non-interactive Agg backend is used.
+Every function takes plain arrays or result objects, writes one PNG and returns its path
+(figures from :func:`dfwopt.recording.subplots`: no pyplot state).
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from ..recording import save_figure, subplots
+from .loop import AXES
 
-from ..recording import save_figure  # noqa: E402
-
-from .loop import AXES  # noqa: E402
-
-__all__ = ["levitation_figures", "gain_region_figure"]
+__all__ = ["levitation_figures", "gain_region_figure", "campbell_figure", "mode_shape_figure",
+           "dynamic_stiffness_figure"]
 
 
 def _save(fig, path: Path) -> Path:
@@ -26,7 +24,7 @@ def _save(fig, path: Path) -> Path:
 
 
 def _orbits(run, kind: str, out: Path, title: str) -> Path:
-    fig, axs = plt.subplots(1, 2, figsize=(9, 4.3))
+    fig, axs = subplots(1, 2, figsize=(9, 4.3))
     sig = run.signals[kind]
     for k, (ax, name) in enumerate(zip(axs, ("A", "B"))):
         ax.plot(1e3 * sig[:, 2 * k], 1e3 * sig[:, 2 * k + 1], lw=0.6)
@@ -51,7 +49,7 @@ def levitation_figures(run, out_dir: Path, prefix: str = "amb", clearance: float
     paths = [_orbits(run, "y_rel", out_dir / f"{prefix}_relative_orbits.png", "Relative orbit"),
              _orbits(run, "u", out_dir / f"{prefix}_bha_orbits.png", "BHA orbit"),
              _orbits(run, "y_abs", out_dir / f"{prefix}_absolute_orbits.png", "Rotor orbit")]
-    fig, ax = plt.subplots(figsize=(8, 3.5))
+    fig, ax = subplots(figsize=(8, 3.5))
     ax.plot(run.t, 1e3 * run.signals["y_rel"][:, 4], lw=0.7, label="relative axial")
     if clearance is not None:
         for s in (-1, 1):
@@ -64,7 +62,7 @@ def levitation_figures(run, out_dir: Path, prefix: str = "amb", clearance: float
                                    ("i", "coil current", "A", "coil_current"),
                                    ("v_pa", "amplifier voltage", "V", "amplifier_voltage"),
                                    ("force", "actuator force", "N", "actuator_force")):
-        fig, axs = plt.subplots(5, 1, figsize=(8, 8), sharex=True)
+        fig, axs = subplots(5, 1, figsize=(8, 8), sharex=True)
         for j, ax in enumerate(axs):
             ax.plot(run.t, run.signals[key][:, j], lw=0.5)
             ax.set_ylabel(f"{AXES[j]} [{unit}]")
@@ -82,7 +80,7 @@ def gain_region_figure(gp, gd, decay, out: Path, *, title: str, mark=None,
     ``decay`` has shape ``(len(gd), len(gp))`` [1/s]; ``mark`` is an optional list of
     ``(gp, gd, label)`` points.
     """
-    fig, ax = plt.subplots(figsize=(6.5, 5))
+    fig, ax = subplots(figsize=(6.5, 5))
     d = np.where(np.isfinite(decay), decay, np.nan)
     cs = ax.contourf(gp, gd, np.clip(d, 0, None), levels=20, cmap="viridis")
     ax.contour(gp, gd, d, levels=[0.0], colors="k", linewidths=1.2)
@@ -93,4 +91,97 @@ def gain_region_figure(gp, gd, decay, out: Path, *, title: str, mark=None,
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_title(title)
+    return _save(fig, Path(out))
+
+
+def campbell_figure(cd, out: Path, *, min_speed: float, max_speed: float, critical=(),
+                    title: str = "Campbell diagram of the closed loop") -> Path:
+    """Whirl frequency (top) and damping ratio (bottom) of every rotor mode against spin speed,
+    forward solid and backward dashed, with 1X, the operating range shaded and the critical
+    speeds marked. ``cd`` is a :class:`~dfwopt.amb.campbell.Campbell`; speeds in rad/s."""
+    fig, (ax, az) = subplots(2, 1, figsize=(8, 7.5), sharex=True,
+                             gridspec_kw={"height_ratios": [2.2, 1]})
+    rpm = cd.speeds_rpm
+    colours = {}
+    for t in cd.tracks:
+        if t.whirl not in ("forward", "backward"):
+            continue
+        if t.mixed:     # roots the rotor shares with the electronics: thin, unlabelled
+            ax.plot(rpm, t.frequency_hz, ":", color="0.6", lw=0.7)
+            az.plot(rpm, t.damping_ratio, ":", color="0.6", lw=0.7)
+            continue
+        c = colours.setdefault(t.name, f"C{len(colours) % 10}")
+        ls = "-" if t.whirl == "forward" else "--"
+        ax.plot(rpm, t.frequency_hz, ls, color=c, lw=1.2, label=t.label)
+        az.plot(rpm, t.damping_ratio, ls, color=c, lw=1.0)
+    top = max(float(rpm[-1]) / 60.0, 1.0)
+    ax.plot(rpm, rpm / 60.0, "k-", lw=0.8, label="1X")
+    for a in (ax, az):
+        a.axvspan(min_speed * 30 / math.pi, max_speed * 30 / math.pi, color="0.9", zorder=0)
+        a.grid(alpha=0.3)
+    for c in critical:
+        ax.plot(c.speed_rpm, c.frequency_hz, "o", mfc="none",
+                mec="r" if not c.passed else "k", ms=7)
+    fmax = max([np.nanmax(t.frequency_hz) for t in cd.tracks
+                if t.whirl in ("forward", "backward") and not t.mixed
+                and np.any(np.isfinite(t.frequency_hz))]
+               + [top])
+    ax.set_ylim(0, 1.05 * fmax)
+    ax.set_ylabel("whirl frequency [Hz]")
+    ax.set_title(title)
+    ax.legend(fontsize=7, ncol=2, loc="upper left")
+    az.set_yscale("log")
+    az.set_ylabel("damping ratio [-]")
+    az.set_xlabel("spin speed [rpm]")
+    return _save(fig, Path(out))
+
+
+def mode_shape_figure(shapes, out: Path, *, stations=None, title: str = "Mode shapes") -> Path:
+    """Deflection along the rotor of each ``(label, z [m], complex u)`` in ``shapes``,
+    normalised to its largest amplitude and rotated to be real there; ``stations`` maps names
+    to axial positions [m] marked as vertical lines."""
+    fig, ax = subplots(figsize=(8, 4.2))
+    for label, z, u in shapes:
+        u = np.asarray(u)
+        k = int(np.argmax(np.abs(u)))
+        v = (u * np.exp(-1j * np.angle(u[k]))).real / max(abs(u[k]), 1e-300)
+        ax.plot(z, v, "-o", ms=2.5, lw=1.2, label=label)
+    for name, zs in (stations or {}).items():
+        ax.axvline(zs, color="0.6", lw=0.7, ls=":")
+        ax.annotate(name, (zs, 1.02), rotation=90, fontsize=6, va="bottom", ha="center",
+                    xycoords=("data", "axes fraction"))
+    ax.axhline(0.0, color="k", lw=0.5)
+    ax.set_xlabel("axial position from the bottom end [m]")
+    ax.set_ylabel("normalised deflection [-]")
+    ax.set_title(title, pad=28)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return _save(fig, Path(out))
+
+
+def dynamic_stiffness_figure(curves, out: Path, *, title: str = "Dynamic stiffness and "
+                             "damping of the AMB loop") -> Path:
+    """``k(f) = Re H`` and ``c(f) = Im H / w`` of each
+    :class:`~dfwopt.amb.dynamic_stiffness.DynamicStiffness` in ``curves``, with the static
+    (5.2), (5.3) values as dotted lines and the notch frequency marked."""
+    fig, (ak, ac) = subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    for i, d in enumerate(curves):
+        c = f"C{i}"
+        ak.semilogx(d.frequency_hz, d.stiffness_n_per_m, color=c, label=f"{d.name} k(f)")
+        ak.axhline(d.static_stiffness_n_per_m, color=c, ls=":", lw=0.9,
+                   label=f"{d.name} eq 5.2")
+        ac.semilogx(d.frequency_hz, d.damping_n_s_per_m, color=c, label=f"{d.name} c(f)")
+        ac.axhline(d.static_damping_n_s_per_m, color=c, ls=":", lw=0.9,
+                   label=f"{d.name} eq 5.3")
+        if d.notch_hz is not None:
+            for a in (ak, ac):
+                a.axvline(d.notch_hz, color=c, ls="--", lw=0.7)
+    ak.set_yscale("symlog", linthresh=1e6)
+    ak.set_ylabel("stiffness Re H [N/m]")
+    ac.set_ylabel("damping Im H / w [N s/m]")
+    ac.set_xlabel("frequency [Hz]")
+    ak.set_title(title)
+    for a in (ak, ac):
+        a.grid(alpha=0.3, which="both")
+        a.legend(fontsize=7)
     return _save(fig, Path(out))

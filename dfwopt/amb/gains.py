@@ -8,7 +8,11 @@ constraints below use.
 Constraints (every one labelled; ``g <= limit``):
 
 ``decay_rate_{radial,axial}``
-    smoothed spectral abscissa ``T log sum_i exp(Re(lambda_i) / T) <= -alpha``. It bounds
+    smoothed spectral abscissa ``T log sum_i exp(Re(lambda_i) / T) <= -alpha``. On a flexible
+    rotor (:mod:`dfwopt.amb.flexrotor`) the bending modes are held to a damping ratio instead,
+    ``Re(lambda) <= -zeta_min |lambda|`` (:func:`smoothed_margin`; ``zeta_min`` =
+    ``amb.rotordynamics.min_damping_ratio``), since their structural damping alone is below
+    any useful ``alpha``; the value is reported as ``alpha - margin``. It bounds
     ``max Re(lambda)`` from above (so the constraint is conservative by at most
     ``T log(#eigenvalues near the max)``) and is smooth wherever the eigenvalues are simple;
     its gradient is the eigenvalue sensitivity ``Re(w_i^H A_k v_i / w_i^H v_i)`` weighted by
@@ -52,8 +56,8 @@ from .loop import AXES, AXIAL, RADIAL, axis_params, closed_loop, equivalent_damp
 SENSITIVITY_OMEGA = 2 * np.pi * np.logspace(0.0, np.log10(5000.0), 160)
 
 __all__ = ["GainDesign", "Disturbance", "design_disturbances", "dominant_component", "select_gains",
-           "smoothed_abscissa", "smoothed_sensitivity_peak", "noise_rms", "subsystem_affine",
-           "AffineLoop"]
+           "smoothed_abscissa", "smoothed_margin", "elastic_share", "smoothed_sensitivity_peak",
+           "noise_rms", "subsystem_affine", "AffineLoop"]
 
 
 # --------------------------------------------------------------------------- numpy models
@@ -84,6 +88,63 @@ def smoothed_abscissa(A: np.ndarray, directions, temperature: float):
     for k, Ak in enumerate(directions):
         dl = np.einsum("ij,ij->j", W.conj(), Ak @ V) / denom
         grad[k] = float(np.sum(wgt * dl.real))
+    return float(value), grad
+
+
+def elastic_share(W: np.ndarray, V: np.ndarray, elastic) -> np.ndarray:
+    """Participation of the states ``elastic`` in each eigenvalue (left ``W`` and right ``V``
+    eigenvectors): ``sum_k |w_ki v_ki| / sum_all |w_ki v_ki|``, independent of scaling."""
+    P = np.abs(W.conj() * V)
+    tot = np.maximum(P.sum(axis=0), 1e-300)
+    if len(elastic) == 0:
+        return np.zeros(P.shape[1])
+    return P[np.asarray(elastic)].sum(axis=0) / tot
+
+
+def _smax(a, b, t):
+    """Smooth maximum ``max(a, b) + t log(1 + exp(-|a - b| / t))`` and its weight on ``a``."""
+    d = a - b
+    e = np.exp(-np.abs(d) / t)
+    value = np.maximum(a, b) + t * np.log1p(e)
+    wa = np.where(d >= 0, 1.0 / (1.0 + e), e / (1.0 + e))
+    return value, wa
+
+
+def smoothed_margin(A: np.ndarray, directions, temperature: float, alpha: float,
+                    zeta: float = 0.0, elastic=(), rigid=(), zeta_rigid: float = 0.0):
+    """Smoothed ``max_i (Re(lambda_i) + t_i)`` [1/s] and its gradient, with a threshold
+    ``t_i`` by the kind of mode (participation of the given states above one half):
+
+    * elastic (bending) modes: ``t_i = zeta |lambda_i|`` (the damping sector ``zeta``);
+    * rigid-body modes on the bearings: ``t_i = max(alpha, zeta_rigid |lambda_i|)``
+      (smoothed): decay ``alpha`` and damping ratio ``zeta_rigid``;
+    * the electronics' modes: ``t_i = alpha``.
+
+    ``<= 0`` places every mode in its region. A bending mode of a steel rotor has only its
+    structural damping, which no decay rate ``alpha`` can ask of it; a rigid-body mode with
+    ``zeta_rigid = 0.2`` has an amplification factor ``1/(2 zeta) <= 2.5``, critically damped
+    in API's sense (no separation margin needed at its critical speed). Without elastic or
+    rigid states it is ``smoothed_abscissa + alpha``.
+    """
+    lam, W, V = scipy.linalg.eig(A, left=True, right=True)
+    el = elastic_share(W, V, elastic) > 0.5
+    rg = (elastic_share(W, V, rigid) > 0.5) & ~el
+    mag = np.abs(lam)
+    t_rig, w_alpha = _smax(np.full(lam.size, float(alpha)), zeta_rigid * mag, temperature)
+    shift = np.where(el, zeta * mag, np.where(rg, t_rig, alpha))
+    dshift_dmag = np.where(el, zeta, np.where(rg, (1.0 - w_alpha) * zeta_rigid, 0.0))
+    x = lam.real + shift
+    m = x.max()
+    e = np.exp((x - m) / temperature)
+    value = m + temperature * math.log(e.sum())
+    wgt = e / e.sum()
+    denom = np.einsum("ij,ij->j", W.conj(), V)
+    unit = np.where(mag > 0, lam.conj() / np.maximum(mag, 1e-300), 0.0)
+    grad = np.empty(len(directions))
+    for k, Ak in enumerate(directions):
+        dl = np.einsum("ij,ij->j", W.conj(), Ak @ V) / denom
+        dx = dl.real + dshift_dmag * (unit * dl).real
+        grad[k] = float(np.sum(wgt * dx))
     return float(value), grad
 
 
@@ -302,10 +363,15 @@ class AffineLoop:
 
 
 def subsystem_affine(spec, rotor, part, radial_gains=None, axial_gains=None,
-                     cross_coupled_stiffness: float = 0.0) -> AffineLoop:
+                     cross_coupled_stiffness: float = 0.0, spin: float | None = None
+                     ) -> AffineLoop:
     """The :class:`AffineLoop` of subsystem ``part`` (``RADIAL`` or ``AXIAL``): exact,
-    since the gains enter the loop only through ``C_PD`` (2.9)."""
+    since the gains enter the loop only through ``C_PD`` (2.9). At ``spin`` [rad/s]
+    (default the design speed) the notch tracks 1X, held at the bottom of the operating
+    range below it, unless the problem fixes ``notch_frequency``."""
+    from .campbell import loop_at_speed
     which = "radial" if tuple(part) == RADIAL else "axial"
+    spin = spec.spin_speed if spin is None else float(spin)
 
     def loop_at(gp, gd):
         rp = axis_params(spec, "radial", *(radial_gains or (None, None)))
@@ -314,7 +380,10 @@ def subsystem_affine(spec, rotor, part, radial_gains=None, axial_gains=None,
             rp = rp.with_gains(gp, gd)
         else:
             ap = ap.with_gains(gp, gd)
-        return closed_loop(rotor, rp, ap, spec.spin_speed, cross_coupled_stiffness)
+        if spin == spec.spin_speed or spec.notch_frequency is not None:
+            return closed_loop(rotor, rp, ap, spin, cross_coupled_stiffness)
+        return loop_at_speed(rotor, rp, ap, spin, notch_min_speed=spec.min_operating_speed,
+                             cross_coupled_stiffness=cross_coupled_stiffness)
 
     l00, l10, l01 = loop_at(0.0, 0.0), loop_at(1.0, 0.0), loop_at(0.0, 1.0)
     idx = l00.part_states(part)
@@ -330,8 +399,9 @@ def subsystem_affine(spec, rotor, part, radial_gains=None, axial_gains=None,
 class GainDesign:
     """Result of :func:`select_gains` (SI).
 
-    ``constraints[name] = {"value", "limit", "unit", "sense", "binding", "multiplier"}`` at
-    the solution; ``binding`` when within 1e-3 (relative) of its limit; ``multiplier`` is
+    ``constraints[name] = {"value", "bound", "unit", "sense", "binding", "multiplier"}`` at
+    the solution (the constraint-table keys of every stage); ``binding`` when within 1e-3
+    (relative) of its bound; ``multiplier`` is
     IPOPT's (scaled) Lagrange multiplier. ``gain_range_*`` entries are the search box.
     """
 
@@ -347,8 +417,8 @@ class GainDesign:
     constraints: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        return {"radial": {"gp": self.radial_gp, "gd": self.radial_gd},
-                "axial": {"gp": self.axial_gp, "gd": self.axial_gd},
+        return {"radial": {"gp": self.radial_gp, "gd_s": self.radial_gd},
+                "axial": {"gp": self.axial_gp, "gd_s": self.axial_gd},
                 "objective": self.objective, "objective_value": self.objective_value,
                 "status": self.status, "iterations": self.iterations,
                 "solve_time_s": self.solve_time_s, "constraints": self.constraints}
@@ -422,9 +492,29 @@ def _subsystem_constraints(spec, rotor, which: str, ps, gref, dists, smoothing, 
         return cb(ps)
 
     alpha = spec.decay_rate
-    cons = {f"decay_rate_{which}": _Constraint(
-        -callback(f"abscissa_{which}", lambda x: smoothed_abscissa(amat(x), dirs, smoothing)),
-        alpha, "1/s", alpha, ">=")}
+    rd = spec.rotordynamics
+    cons = {}
+    # the decay-rate (and damping) region at the design speed and, radially, where the
+    # notch is held at the bottom of the operating range and at standstill (gyroscopics,
+    # notch: the loop changes with speed); reported as a decay rate, alpha - margin, which
+    # is -(smoothed abscissa) for modes measured against alpha alone (module docstring)
+    spins = [spec.spin_speed]
+    if which == "radial":
+        spins += [spec.min_operating_speed, 0.0]
+    for k, spin in enumerate(spins):
+        a_k = aff if k == 0 else subsystem_affine(spec, rotor, part, spin=spin)
+        el, rg = a_k.loop.elastic_states(part), a_k.loop.rigid_states(part)
+        d_k = [a_k.dA[0] * gref[0], a_k.dA[1] * gref[1]]
+
+        def margin(x, a_k=a_k, d_k=d_k, el=el, rg=rg):
+            A = a_k.A0 + x[0] * d_k[0] + x[1] * d_k[1]
+            return smoothed_margin(A, d_k, smoothing, alpha, rd.min_damping_ratio, el, rg,
+                                   rd.rigid_mode_damping_ratio)
+
+        name = f"decay_rate_{which}" if k == 0 else \
+            f"decay_rate_{which}_at_{spin * 30 / math.pi:.0f}_rpm"
+        cons[name] = _Constraint(alpha - callback(f"abscissa_{which}_{k}", margin), alpha,
+                                 "1/s", alpha, ">=")
     if which == "radial" and spec.robust_gain_factor > 1.0:
         fac = spec.robust_gain_factor
 
@@ -547,7 +637,8 @@ def select_gains(spec, rotor, *, motion=None, smoothing: float = 2.0,
     table = {}
     for name, c in cons.items():
         v = values[name]
-        table[name] = {"value": v, "limit": c.limit, "unit": c.unit, "sense": c.sense,
+        table[name] = {"value": v, "bound": c.limit, "sense": c.sense,
+                       "unit": {"1/s": "per_s", "A": "a", "V": "v"}.get(c.unit, c.unit),
                        "binding": bool(abs(v - c.limit) <= 1e-3 * abs(c.scale)),
                        "multiplier": float(val(opti.dual(handles[name])))}
     for k in ref:  # the search box: gains within [ref / range, ref * range]
@@ -556,7 +647,7 @@ def select_gains(spec, rotor, *, motion=None, smoothing: float = 2.0,
             hi = ratio[i] > 1.0
             lim = spec.gain_range if hi else 1.0 / spec.gain_range
             table[f"gain_range_{k}_{nm}"] = {
-                "value": float(ratio[i]), "limit": lim, "unit": "1", "sense": "<=" if hi
+                "value": float(ratio[i]), "bound": lim, "unit": "1", "sense": "<=" if hi
                 else ">=", "binding": bool(abs(ratio[i] - lim) <= 1e-4 * ratio[i])}
     return GainDesign(radial_gp=float(gains["radial"][0]), radial_gd=float(gains["radial"][1]),
                       axial_gp=float(gains["axial"][0]), axial_gd=float(gains["axial"][1]),

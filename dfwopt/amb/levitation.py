@@ -26,7 +26,6 @@ import numpy as np
 import scipy.linalg
 
 from .loop import ClosedLoop, closed_loop
-from .rotor import FlywheelRotor
 
 __all__ = ["BHAMotion", "harmonic_bha_motion", "LevitationRun", "discretise", "simulate"]
 
@@ -322,21 +321,25 @@ class LevitationRun:
                 "touchdown": self.touchdown}
 
 
-def initial_state(loop: ClosedLoop, rotor: FlywheelRotor, spin: float, eccentricity: float,
+def initial_state(loop: ClosedLoop, rotor, spin: float, eccentricity: float,
                   u0: np.ndarray, du0: np.ndarray) -> np.ndarray:
-    """Start in the steady unbalance whirl, with the rotor riding with the stator."""
+    """Start in the steady unbalance whirl, with the rotor riding with the stator (moved as a
+    rigid body; ``rotor`` is a rigid or flexible rotor with a ``mass``)."""
     n = loop.n
     F = np.zeros(5, dtype=complex)
     F[0], F[1] = 1.0, -1.0j  # Re(F e^{j w t}) = [cos, sin]
     F *= rotor.mass * eccentricity * spin**2
     x0 = np.linalg.solve(1j * spin * np.eye(n) - loop.A, loop.B["f"] @ F).real
-    T = loop.C["y_abs"][:, :5]
-    x0[:5] += np.linalg.solve(T, u0)
-    x0[5:10] += np.linalg.solve(T, du0)
+    st = loop.structure
+    nq = st.nq
+    R = st.rigid                       # rigid-body motions in the rotor's coordinates
+    T = st.actuator @ R                # their displacement at the bearings (5 x 5)
+    x0[:nq] += R @ np.linalg.solve(T, u0)
+    x0[nq:2 * nq] += R @ np.linalg.solve(T, du0)
     return x0
 
 
-def simulate(rotor: FlywheelRotor, radial, axial, spin: float, motion: BHAMotion, *,
+def simulate(rotor, radial, axial, spin: float, motion: BHAMotion, *,
              eccentricity: float, v_sat: float, i_sat: float, duration: float, h: float,
              cross_coupled_stiffness: float = 0.0, noise_rms: float = 0.0, seed: int = 0,
              record_every: int = 10, stop_at: float = 3.5e-3) -> LevitationRun:
@@ -344,7 +347,7 @@ def simulate(rotor: FlywheelRotor, radial, axial, spin: float, motion: BHAMotion
 
     Parameters
     ----------
-    rotor : FlywheelRotor
+    rotor : FlywheelRotor or FlexibleRotor
     radial, axial : dfwopt.amb.loop.AxisParams
     spin : float
         [rad/s]. Unbalance ``m e spin^2`` at the CG, forward whirl.

@@ -15,9 +15,13 @@ with its sign flipped); then at low frequency ``i = K_PA G_p K_s y`` and
 
 State vector::
 
-    [q (5), q' (5), then per axis j = xA, yA, xB, yB, z: v_s_j, controller_j (n_c), i_j]
+    [q (nq), q' (nq), then per axis j = xA, yA, xB, yB, z: v_s_j, controller_j (n_c), i_j]
 
-with ``q = [x, y, theta_x, theta_y, z]`` of the rotor (absolute, in the inertial frame).
+with ``q`` the rotor's generalised coordinates (absolute, in the inertial frame) of its
+:class:`~dfwopt.amb.rotor.RotorStructure`: ``[x, y, theta_x, theta_y, z]`` for the rigid rotor
+(nq = 5, the seed's model), the modal coordinates of the reduced flexible rotor of
+:mod:`dfwopt.amb.flexrotor` (its sensors and actuators at distinct stations), or every nodal
+DOF of the unreduced one.
 Inputs (each a block of 5 columns, one per axis unless stated):
 
 ``u``   stator (BHA) displacement at the bearing [m]: the sensor and the air gap see
@@ -39,7 +43,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import blocks
-from .rotor import FlywheelRotor, radial_rotor_matrices
+from .rotor import RotorStructure
 
 __all__ = ["AxisParams", "ClosedLoop", "axis_params", "closed_loop", "AXES", "RADIAL", "AXIAL",
            "equivalent_stiffness", "equivalent_damping", "sensitivity_peaks", "iso_zone",
@@ -131,6 +135,7 @@ class ClosedLoop:
     axis_states: tuple
     current_index: np.ndarray
     n_rotor: int = 10
+    structure: RotorStructure | None = None
 
     @property
     def n(self) -> int:
@@ -142,11 +147,56 @@ class ClosedLoop:
     def part_states(self, axes) -> np.ndarray:
         """State indices of the subsystem of ``axes`` (``RADIAL`` or ``AXIAL``): exact,
         because the radial and axial axes are uncoupled."""
-        q = [0, 1, 2, 3] if tuple(axes) == RADIAL else [4]
-        idx = q + [5 + k for k in q]
+        st = self.structure
+        if st is None:
+            q = [0, 1, 2, 3] if tuple(axes) == RADIAL else [4]
+            nq = 5
+        else:
+            q = list(st.radial_q if tuple(axes) == RADIAL else st.axial_q)
+            nq = st.nq
+        idx = q + [nq + k for k in q]
         for j in axes:
             idx += list(self.axis_states[j])
         return np.array(idx)
+
+    def elastic_states(self, axes) -> np.ndarray:
+        """Positions in :meth:`part_states` ``(axes)`` of the elastic coordinates' states
+        (coordinate and rate); empty for a rigid rotor."""
+        st = self.structure
+        if st is None or not st.elastic_q:
+            return np.zeros(0, dtype=int)
+        el = set(st.elastic_q) | {k + st.nq for k in st.elastic_q}
+        return np.array([i for i, k in enumerate(self.part_states(axes)) if k in el],
+                        dtype=int)
+
+    def rigid_states(self, axes) -> np.ndarray:
+        """Positions in :meth:`part_states` ``(axes)`` of the rotor's rigid-body coordinates'
+        states (every rotor state of a rigid rotor)."""
+        st = self.structure
+        nq = 5 if st is None else st.nq
+        el = set() if st is None else set(st.elastic_q) | {k + nq for k in st.elastic_q}
+        return np.array([i for i, k in enumerate(self.part_states(axes))
+                         if k < 2 * nq and k not in el], dtype=int)
+
+    def xy_split(self):
+        """The radial subsystem's states as x/y twins: ``(ix, iy, sign)`` arrays of indices
+        into :meth:`part_states` ``(RADIAL)`` such that ``x_state + j sign y_state`` is the
+        complex (forward/backward) coordinate of each twin (rotor coordinates, their rates and
+        the electronics of axis xA with yA, xB with yB)."""
+        st = self.structure
+        ix, iy, sg = [], [], []
+        for a, b, sgn in st.xy_pairs:
+            for off in (0, st.nq):
+                ix.append(a + off)
+                iy.append(b + off)
+                sg.append(sgn)
+        for ja, jb in ((0, 1), (2, 3)):
+            ix += list(self.axis_states[ja])
+            iy += list(self.axis_states[jb])
+            sg += [1.0] * len(self.axis_states[ja])
+        pos = {k: i for i, k in enumerate(self.part_states(RADIAL))}
+        return (np.array([pos[k] for k in ix]), np.array([pos[k] for k in iy]),
+                np.array(sg))
 
     def subsystem_matrix(self, axes) -> np.ndarray:
         idx = self.part_states(axes)
@@ -163,13 +213,23 @@ class ClosedLoop:
         return H
 
 
-def closed_loop(rotor: FlywheelRotor, radial: AxisParams, axial: AxisParams, spin: float,
+def _structure(rotor):
+    """The :class:`~dfwopt.amb.rotor.RotorStructure` of a rotor (rigid or flexible)."""
+    if isinstance(rotor, RotorStructure):
+        return rotor
+    return rotor.structure()
+
+
+def closed_loop(rotor, radial: AxisParams, axial: AxisParams, spin: float,
                 cross_coupled_stiffness: float = 0.0) -> ClosedLoop:
-    """Assemble the 5-axis closed loop (2.31)-(2.33) of a rigid rotor.
+    """Assemble the 5-axis closed loop (2.31)-(2.33) of a rigid or flexible rotor.
 
     Parameters
     ----------
-    rotor : FlywheelRotor
+    rotor : FlywheelRotor, FlexibleRotor or RotorStructure
+        Anything with a ``structure()`` (:class:`~dfwopt.amb.rotor.RotorStructure`): the rigid
+        rotor (``q = [x, y, theta_x, theta_y, z]``) or the modally reduced flexible rotor of
+        :mod:`dfwopt.amb.flexrotor`, with its distinct sensor and actuator stations.
     radial, axial : AxisParams
         Parameters of the four radial axes and of the axial axis.
     spin : float
@@ -177,20 +237,26 @@ def closed_loop(rotor: FlywheelRotor, radial: AxisParams, axial: AxisParams, spi
     cross_coupled_stiffness : float
         ``k_xy`` [N/m] at each radial bearing: ``f_x -= k_xy y_rel``, ``f_y += k_xy x_rel``
         (destabilises forward whirl).
+
+    Notes
+    -----
+    ``M q'' + (C + Omega G) q' + K q = S_a^T f + B_u f_ext`` with the bearing forces
+    ``f = -K_i i - K_x (S_a q - u)`` at the actuators (``S_a``) and the sensors reading
+    ``S_s q - u`` (``S_s``); the stator (BHA) moves rigidly over one bearing, so sensor and
+    actuator see the same ``u``. Outputs ``y_rel``/``y_abs`` are at the actuators (where the
+    catcher bearings protect the air gap).
     """
     if not math.isfinite(spin):
         raise ValueError(f"spin must be finite, got {spin!r}")
-    Mr, Gr = radial_rotor_matrices(rotor, spin)
-    M = np.zeros((5, 5))
-    G = np.zeros((5, 5))
-    M[:4, :4], G[:4, :4], M[4, 4] = Mr, Gr, rotor.mass
-    T = np.zeros((5, 5))
-    T[:4, :4], T[4, 4] = rotor.bearing_matrix(), 1.0
-    Minv = np.linalg.inv(M)
+    st = _structure(rotor)
+    nq = st.nq
+    Minv = np.linalg.inv(st.M)
+    Sa, Ss = st.actuator, st.sensor
     params = [radial] * 4 + [axial]
     ctrl = [p.controller() for p in params]
     nc = [c[0].shape[0] for c in ctrl]
-    n = 10 + sum(nc_j + 2 for nc_j in nc)
+    nr = 2 * nq
+    n = nr + sum(nc_j + 2 for nc_j in nc)
     A = np.zeros((n, n))
     B = {k: np.zeros((n, 5)) for k in INPUTS}
     C = {k: np.zeros((5, n)) for k in OUTPUTS}
@@ -201,25 +267,25 @@ def closed_loop(rotor: FlywheelRotor, radial: AxisParams, axial: AxisParams, spi
         Kcc[a_, b_] = cross_coupled_stiffness
         Kcc[b_, a_] = -cross_coupled_stiffness
     Kgap = np.diag(kx) + Kcc  # f = -K_i i - Kgap y_rel
-    # rotor: q'' = M^-1 (-G q' + T^T f + f_ext), f = -K_i i - Kgap (T q - u)
-    A[0:5, 5:10] = np.eye(5)
-    A[5:10, 0:5] = -Minv @ T.T @ Kgap @ T
-    A[5:10, 5:10] = -Minv @ G
-    B["u"][5:10] = Minv @ T.T @ Kgap
-    B["f"][5:10] = Minv
-    C["y_rel"][:, 0:5] = T
+    qs, vs = slice(0, nq), slice(nq, nr)
+    A[qs, vs] = np.eye(nq)
+    A[vs, qs] = -Minv @ (st.K + Sa.T @ Kgap @ Sa)
+    A[vs, vs] = -Minv @ (st.C + spin * st.G)
+    B["u"][vs] = Minv @ Sa.T @ Kgap
+    B["f"][vs] = Minv @ st.unbalance
+    C["y_rel"][:, qs] = Sa
     D[("y_rel", "u")] = -np.eye(5)
-    C["y_abs"][:, 0:5] = T
-    C["force"][:, 0:5] = -Kgap @ T
+    C["y_abs"][:, qs] = Sa
+    C["force"][:, qs] = -Kgap @ Sa
     D[("force", "u")] = Kgap.copy()
     axis_states, cur = [], np.zeros(5, dtype=int)
-    k0 = 10
+    k0 = nr
     for j, (p, (Ac, Bc, Cc, Dc)) in enumerate(zip(params, ctrl)):
         s, c0, ii = k0, k0 + 1, k0 + 1 + nc[j]
         axis_states.append(tuple(range(k0, ii + 1)))
         cur[j] = ii
-        # sensor (2.27): tau_s v_s' = -v_s + K_s y_rel
-        A[s, 0:5] = p.k_s / p.tau_s * T[j]
+        # sensor (2.27): tau_s v_s' = -v_s + K_s y_sensor_rel
+        A[s, qs] = p.k_s / p.tau_s * Ss[j]
         A[s, s] = -1.0 / p.tau_s
         B["u"][s, j] = -p.k_s / p.tau_s
         # sensor-referred noise n [V]: tau_s v_s' = -v_s + K_s y_rel + n (band-limited by
@@ -236,7 +302,7 @@ def closed_loop(rotor: FlywheelRotor, radial: AxisParams, axial: AxisParams, spi
         A[ii, ii] += -(p.resistance + p.gamma * p.k_pa) / p.inductance
         B["d"][ii, j] = 1.0 / p.inductance
         # the force on the rotor from the coil current
-        A[5:10, ii] = -Minv @ T.T[:, j] * p.k_i
+        A[vs, ii] = -Minv @ Sa.T[:, j] * p.k_i
         C["force"][j, ii] = -p.k_i
         C["v_s"][j, s] = 1.0
         C["v_c"][j] = vc_row
@@ -245,7 +311,8 @@ def closed_loop(rotor: FlywheelRotor, radial: AxisParams, axial: AxisParams, spi
         C["v_pa"][j, ii] -= p.k_pa * p.gamma
         k0 = ii + 1
     D[("v_pa", "d")] = np.eye(5)
-    return ClosedLoop(A=A, B=B, C=C, D=D, axis_states=tuple(axis_states), current_index=cur)
+    return ClosedLoop(A=A, B=B, C=C, D=D, axis_states=tuple(axis_states), current_index=cur,
+                      n_rotor=nr, structure=st)
 
 
 def spectral_abscissa(A: np.ndarray) -> float:

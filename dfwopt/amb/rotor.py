@@ -22,7 +22,66 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["FlywheelRotor", "radial_rotor_matrices", "unbalance_force"]
+__all__ = ["FlywheelRotor", "RotorStructure", "radial_rotor_matrices", "unbalance_force"]
+
+
+@dataclass(frozen=True, eq=False)
+class RotorStructure:
+    """The rotor as the closed loop sees it: ``M q'' + (C + Omega G) q' + K q = Q`` (SI).
+
+    One description for the rigid rotor of this module (``q = [x, y, theta_x, theta_y, z]``,
+    ``K = C = 0``) and the modally reduced flexible rotor of :mod:`dfwopt.amb.flexrotor`
+    (``q`` = modal coordinates). ``nq`` generalised coordinates.
+
+    Attributes
+    ----------
+    M, C, K, G : ndarray, shape (nq, nq)
+        Mass, structural damping, structural stiffness and gyroscopic matrix per unit spin
+        speed (skew-symmetric) [kg m^2 s^-1 per rad/s].
+    sensor, actuator : ndarray, shape (5, nq)
+        Rotor displacement at the sensor and at the actuator (air gap) of the axes
+        ``[xA, yA, xB, yB, z]`` [m]; the bearing forces enter as ``actuator.T @ f``
+        (collocated when the two are equal).
+    unbalance : ndarray, shape (nq, 5)
+        Generalised forces of ``[F_x, F_y, M_x, M_y, F_z]`` acting on the whole rotor as a
+        rigid body at its centre of mass (a uniform eccentricity distributes its force in
+        proportion to the mass).
+    rigid : ndarray, shape (nq, 5)
+        ``q`` of the rigid-body motions ``[x, y, theta_x, theta_y, z]`` about the centre of
+        mass.
+    radial_q, axial_q : tuple of int
+        Coordinates of the radial (lateral) and axial subsystems (uncoupled).
+    xy_pairs : tuple of (int, int, float)
+        ``(i_x, i_y, sign)``: the x-plane coordinate ``q[i_x]`` and its y-plane twin, such
+        that ``x + j y`` at every station is a function of ``q[i_x] + j sign q[i_y]`` alone
+        (isotropy; used for the forward/backward decomposition of :mod:`dfwopt.amb.campbell`).
+    mass : float
+        Total rotor mass [kg].
+    names : tuple of str
+        A name per xy pair (``"translation"``, ``"tilt"``, ``"bending 1"`` ...), then one per
+        axial coordinate.
+    elastic_q : tuple of int
+        The coordinates of elastic (bending, axial elastic) modes; empty for a rigid rotor.
+    """
+
+    M: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    G: np.ndarray
+    sensor: np.ndarray
+    actuator: np.ndarray
+    unbalance: np.ndarray
+    rigid: np.ndarray
+    radial_q: tuple
+    axial_q: tuple
+    xy_pairs: tuple
+    mass: float
+    names: tuple = ()
+    elastic_q: tuple = ()
+
+    @property
+    def nq(self) -> int:
+        return self.M.shape[0]
 
 
 @dataclass(frozen=True)
@@ -118,6 +177,18 @@ class FlywheelRotor:
         """The seed's rotor (Table 5.6): 6.9 in / 4.9 in x 4.4 ft, 132 kg."""
         inch, ft = 0.0254, 0.3048
         return cls.from_hollow_cylinder(3.45 * inch, 2.45 * inch, 4.4 * ft, mass=132.0)
+
+    def structure(self) -> RotorStructure:
+        """The rigid rotor as a :class:`RotorStructure` (collocated sensors, no elasticity)."""
+        M, G = radial_rotor_matrices(self, 1.0)
+        M5, G5, T = np.zeros((5, 5)), np.zeros((5, 5)), np.zeros((5, 5))
+        M5[:4, :4], G5[:4, :4], M5[4, 4] = M, G, self.mass
+        T[:4, :4], T[4, 4] = self.bearing_matrix(), 1.0
+        z = np.zeros((5, 5))
+        return RotorStructure(M=M5, C=z, K=z.copy(), G=G5, sensor=T, actuator=T.copy(),
+                              unbalance=np.eye(5), rigid=np.eye(5), radial_q=(0, 1, 2, 3),
+                              axial_q=(4,), xy_pairs=((0, 1, 1.0), (3, 2, -1.0)),
+                              mass=self.mass, names=("translation", "tilt", "axial"))
 
     def bearing_matrix(self) -> np.ndarray:
         """``T`` (4 x 4): ``[x_A, y_A, x_B, y_B] = T q`` for ``q = [x, y, theta_x, theta_y]``."""

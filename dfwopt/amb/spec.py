@@ -19,7 +19,7 @@ from typing import Literal
 
 from ..schema import opt, q
 
-__all__ = ["AMBSpec", "RadialAxis", "AxialAxis", "SCENARIOS"]
+__all__ = ["AMBSpec", "RadialAxis", "AxialAxis", "RotordynamicsSpec", "SCENARIOS"]
 
 #: Verification scenarios of the seed's sec 5.4 (Figs 5.50-5.74).
 SCENARIOS = ("nominal", "cross_coupled", "doubled_radial_gains", "sensor_noise")
@@ -48,6 +48,39 @@ class AxialAxis:
     current_stiffness: float = q("N/A", 1450.0, doc="K_i")
     position_stiffness: float = q("N/m", -10e6, gt=None, lt=0.0, doc="K_x (negative)")
     notch: bool = opt(False, doc="notch filter at the spin frequency in this axis")
+
+
+@dataclass(frozen=True)
+class RotordynamicsSpec:
+    """The ``[amb.rotordynamics]`` section: the flexible rotor in the loop (SPEC.md sec 7.3).
+
+    The rotor is the sized one with the parts of ``[sizing.rotor]``
+    (:mod:`dfwopt.amb.flexrotor`), reduced to its free-free modes below ``cutoff_factor``
+    times the maximum spin frequency; the closed loop's Campbell diagram over
+    ``0 .. speed_factor x`` the maximum speed decides (:mod:`dfwopt.amb.campbell`).
+    """
+
+    flexible: bool = opt(True, doc="the flexible rotor (false: the seed's rigid rotor)")
+    cutoff_factor: float = q("1", 6.0, ge=2.0,
+                             doc="modes kept below this many times the maximum spin frequency "
+                                 "(>= 2); 6 reaches past the PD roll-off (2 kHz)")
+    speeds: int = opt(100, ge=5, doc="spin speeds of the Campbell diagram")
+    speed_factor: float = q("1", 1.3, ge=1.2,
+                            doc="the Campbell diagram spans 0 .. this x the maximum speed (1.3 "
+                                "covers API's widest margin above it, 26 %)")
+    min_operating_speed: float | None = q("rad/s", None,
+                                          doc="lower end of the operating range; default "
+                                              "spin_speed / 3 (the seed's speed ratio)")
+    min_damping_ratio: float = q("1", 0.001, ge=0.0, lt=1.0,
+                                 doc="every rotor mode at every speed (and every bending mode "
+                                     "in the gain NLP) at least this damped")
+    rigid_mode_damping_ratio: float = q("1", 0.2, ge=0.0, lt=1.0,
+                                        doc="the gain NLP asks this of the rigid-body modes on "
+                                            "the bearings (0.2: amplification factor 2.5, "
+                                            "critically damped in API's sense)")
+    certificate_max_states: int = opt(50, ge=10,
+                                      doc="largest LMI (states) given to Clarabel; a larger "
+                                          "reduced loop is certified at a lower cut-off")
 
 
 @dataclass(frozen=True)
@@ -108,6 +141,7 @@ class AMBSpec:
                                         doc="largest share of time the amplifier may spend "
                                             "saturated")
     seed: int = opt(1, ge=0, doc="random seed of the sensor noise")
+    rotordynamics: RotordynamicsSpec = opt(RotordynamicsSpec)
 
     def _check(self):
         bad = [s for s in self.scenarios if s not in SCENARIOS]
@@ -119,6 +153,12 @@ class AMBSpec:
         if self.duration < 20 * self.time_step:
             return [("duration", "must be at least 20 time steps")]
         return []
+
+    @property
+    def min_operating_speed(self) -> float:
+        """Lower end of the operating range [rad/s]."""
+        m = self.rotordynamics.min_operating_speed
+        return self.spin_speed / 3.0 if m is None else m
 
     @property
     def spin_frequency_hz(self) -> float:
