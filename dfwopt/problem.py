@@ -8,6 +8,7 @@ A problem file has these top-level tables (every one but ``[sizing]`` optional):
     [amb]                magnetic-bearing loop, Table 5.7       (dfwopt.amb.spec.AMBSpec)
     [ppmd]               proof-mass-damper search               (dfwopt.ppmd.PPMDSpec)
     [apmd]               flywheels as active proof masses       (dfwopt.apmd.APMDSpec)
+    [lateral]            lateral PPMDs and stabiliser damping   (dfwopt.lateral.LateralSpec)
 
 Values may carry units ("9 in", "30 kpsi", "1 kWh", "30000 rpm"); bare numbers are SI. Every
 mistake is a :class:`~dfwopt.errors.ProblemError` (``FILE: key.path: reason``, exit 2).
@@ -44,8 +45,9 @@ def _stage_sections() -> dict[str, type]:
     """The stage sections (imported here, not at module top, to keep ``import dfwopt`` light)."""
     from .amb.spec import AMBSpec
     from .apmd import APMDSpec
+    from .lateral.spec import LateralSpec
     from .ppmd import PPMDSpec
-    return {"amb": AMBSpec, "ppmd": PPMDSpec, "apmd": APMDSpec}
+    return {"amb": AMBSpec, "ppmd": PPMDSpec, "apmd": APMDSpec, "lateral": LateralSpec}
 
 
 @dataclass(frozen=True)
@@ -61,6 +63,7 @@ class Problem:
     amb: Any = None
     ppmd: Any = None
     apmd: Any = None
+    lateral: Any = None
     raw: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
     def updated(self, changes: dict[str, Any]) -> "Problem":
@@ -96,7 +99,8 @@ def parse_problem(data: dict, file: str = "<input>", name: str | None = None) ->
              for k, cls in sections.items() if k in data or k in ("problem", "drilling")}
     return Problem(name=name or Path(file).stem, path=str(file), meta=built["problem"],
                    sizing=built["sizing"], drilling=built["drilling"], amb=built.get("amb"),
-                   ppmd=built.get("ppmd"), apmd=built.get("apmd"), raw=copy.deepcopy(data))
+                   ppmd=built.get("ppmd"), apmd=built.get("apmd"),
+                   lateral=built.get("lateral"), raw=copy.deepcopy(data))
 
 
 def shipped_problems() -> dict[str, Path]:

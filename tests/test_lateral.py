@@ -1,0 +1,194 @@
+"""The lateral stage (seed sec 5.3; SPEC.md 7.2): linear model, FEM simulation of the seed's case,
+the designed PPMDs' verification, bad input."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import dfwopt
+from dfwopt.errors import ProblemError
+from dfwopt.lateral.model import (LinearModel, lateral_damping_ratios,
+                                  operating_speeds, seed_design, worst_orbit_ratio)
+
+RPM = math.pi / 30.0
+
+
+@pytest.fixture(scope="module")
+def prob():
+    return dfwopt.load_problem("lateral_granite")
+
+
+# ----------------------------------------------------------------------- problem and spec
+def test_problem_states_the_seed_case(prob):
+    lat, dr = prob.lateral, prob.drilling
+    assert dr.pdc.contact_stress == pytest.approx(170e6)
+    assert lat.speed == pytest.approx(165 * RPM)
+    assert math.degrees(lat.wob_tilt) == pytest.approx(3.0)
+    assert lat.unbalance == pytest.approx(435.0)
+    assert [s.depth for s in lat.bha.stabilisers] == [0.0, 100.0, 200.0]
+    assert {s.damping for s in lat.bha.stabilisers} == {600.0}
+    assert [p.depth for p in lat.ppmds] == [100.0, 0.0]
+    assert lat.cg_depth == pytest.approx(100.0)
+    # the chosen collar keeps Table 5.1's polar inertia and, with the top mass, its 87 t
+    from dfwopt.drillstring.fem import assemble
+    m = assemble(lat.bha)
+    assert m.polar_inertia == pytest.approx(415.0, rel=0.01)
+    assert m.total_mass == pytest.approx(87_000.0, rel=1e-3)
+    # the bit drills: W_0 exceeds the friction WOB a l sigma in granite
+    assert dr.bha.static_load > dr.pdc.radius * dr.pdc.wearflat_length * dr.pdc.contact_stress
+
+
+@pytest.mark.parametrize("key, value, named", [
+    ("lateral.ppmds", [{"depth": "250 m", "mass": "100 kg", "lateral_stiffness": 1e5}],
+     "lateral.ppmds[0].depth"),
+    ("lateral.ppmds", [{"depth": "-1 m", "mass": "100 kg"}], "lateral.ppmds[0].depth"),
+    ("lateral.ppmds", [{"depth": "10 m", "mass": "100 kg", "lateral_stiffness": -5.0}],
+     "lateral.ppmds[0].lateral_stiffness"),
+    ("lateral.ppmds", [{"depth": "10 m", "mass": "100 kg", "lateral_damping": -1.0}],
+     "lateral.ppmds[0].lateral_damping"),
+    ("lateral.bha.stabilisers", [{"depth": "300 m", "stiffness": 3e6}],
+     "lateral.bha.stabilisers[0].depth"),
+    ("lateral.bha.stabilisers", [{"depth": "10 m", "stiffness": -3e6}],
+     "lateral.bha.stabilisers[0].stiffness"),
+    ("lateral.bha.stabilisers", [{"depth": "10 m", "stiffness": 3e6, "damping": -600}],
+     "lateral.bha.stabilisers[0].damping"),
+    ("lateral.wob_tilt", "90 deg", "lateral.wob_tilt"),
+    ("lateral.wob_tilt", "-1 deg", "lateral.wob_tilt"),
+    ("lateral.stabiliser_damping", [-1.0, 600.0], "lateral.stabiliser_damping[0]"),
+])
+def test_bad_input_names_the_key(prob, key, value, named):
+    with pytest.raises(ProblemError) as e:
+        prob.updated({key: value})
+    assert e.value.key == named
+
+
+def test_bad_input_exits_2_on_the_cli(run_cli, tmp_path):
+    from pathlib import Path
+    src = Path(dfwopt.problem.shipped_problems()["lateral_granite"]).read_text()
+    f = tmp_path / "bad.toml"
+    f.write_text(src.replace('wob_tilt = "3 deg"', 'wob_tilt = "95 deg"'))
+    r = run_cli("solve", f, "--json", "--out", tmp_path / "out")
+    assert r.returncode == 2
+    assert "lateral.wob_tilt" in r.stderr and "Traceback" not in r.stderr
+
+
+# ----------------------------------------------------------------------- linear model
+def test_reduced_linear_model_matches_the_full_frequency_response(prob):
+    lat = prob.lateral
+    W0, D = prob.drilling.bha.static_load, lat.hole_diameter(prob.drilling.pdc.radius)
+    speeds = operating_speeds(lat, 7)
+    lin = LinearModel(lat, W0, D)
+    for d in (seed_design(lat, False), seed_design(lat, True, 30_000.0)):
+        a, wa, na = lin.worst(d, speeds)
+        b, wb, nb = worst_orbit_ratio(lat, d, W0, D, speeds)
+        assert a == pytest.approx(b, rel=0.01)
+        assert wa == wb and na == nb
+
+
+def test_linear_orbits_of_the_seed_values(prob):
+    """Worst 1X orbit over 120-180 rpm (31 speeds) as a share of the clearance: the seed's
+    values touch the wall nowhere in the linear model but come close (0.90 at 142 rpm with the
+    PPMDs, 0.85 at 152 rpm without), and 30,000 N s/m lowers it (0.62)."""
+    lat = prob.lateral
+    lin = LinearModel(lat, prob.drilling.bha.static_load, 0.30)
+    sp = operating_speeds(lat, 31)
+    j600, w600, _ = lin.worst(seed_design(lat, True), sp)
+    j30k, _, _ = lin.worst(seed_design(lat, True, 30_000.0), sp)
+    bare, _, _ = lin.worst(seed_design(lat, False), sp)
+    assert 0.85 < j600 < 0.95
+    assert w600 == pytest.approx(142 * RPM, abs=2.5 * RPM)
+    assert 0.80 < bare < 0.90
+    assert 0.55 < j30k < 0.70
+    # at the seed's 165 rpm the forced orbit is well inside the clearance
+    assert lin.worst(seed_design(lat, True), [lat.speed])[0] < 0.55
+
+
+def test_lateral_modes_are_damped_and_gyroscopics_split_them(prob):
+    from dfwopt.drillstring.fem import assemble
+    from dfwopt.lateral.model import design_fem
+    m = assemble(design_fem(prob.lateral, seed_design(prob.lateral, False)))
+    f0, z0 = lateral_damping_ratios(m, 0.0)
+    f1, _ = lateral_damping_ratios(m, 165 * RPM)
+    assert np.all(z0 > 0)
+    # at rest the two planes' modes pair up; spinning, gyroscopics split the pairs
+    assert np.min(np.abs(np.diff(f0[:20]))) < 1e-6 * f0[19]
+    assert np.max(np.abs(f1[:20] - f0[:20])) > 1e-6 * f0[19]
+
+
+# ----------------------------------------------------------------------- nonlinear FEM
+def test_zero_tilt_zero_unbalance_centred_start_no_lateral_motion(prob):
+    from dfwopt.lateral.verification import simulate_design
+    lat = replace(prob.lateral, unbalance=0.0, wob_tilt=0.0)
+    runs = simulate_design(lat, prob.drilling, seed_design(lat), [165 * RPM], initial="steady",
+                           t_end=1.0, window=0.5)
+    r = runs.result
+    assert not r.diverged[0]
+    assert np.abs(r.lateral_x).max() == 0.0 and np.abs(r.lateral_y).max() == 0.0
+    assert r.contact_fraction[0] == 0.0
+    assert runs.runs[0].locations["cg"].whirl == "none"
+
+
+@pytest.mark.slow
+def test_seed_case_contact_at_600_and_the_effect_of_30000(prob):
+    """The seed's case at 165 rpm from a centred string at speed: at 600 N s/m the collar rolls on
+    the wall (contact all the time, backward whirl at the CG); at 30,000 N s/m the CG leaves
+    the wall and whirls forward, but some node still touches (the seed says none does)."""
+    from dfwopt.lateral.verification import simulate_design
+    lat = prob.lateral
+    out = {}
+    for c in (600.0, 30_000.0):
+        out[c] = simulate_design(lat, prob.drilling, seed_design(lat, True, c), [lat.speed],
+                                 initial="steady").runs[0]
+    lo, hi = out[600.0], out[30_000.0]
+    assert lo.contact_fraction == pytest.approx(1.0)
+    assert lo.locations["cg"].contact_fraction > 0.9
+    assert lo.locations["cg"].whirl in ("backward", "rolling")
+    assert hi.locations["cg"].contact_fraction == 0.0
+    assert hi.locations["cg"].whirl == "forward"
+    assert hi.contact_fraction > 0.5
+    # from a start-up (top drive ramped) the same BHA stays off the wall at 600 N s/m
+    su = simulate_design(lat, prob.drilling, seed_design(lat, True, 600.0), [lat.speed],
+                         initial="startup").runs[0]
+    assert su.contact_fraction == 0.0
+    assert su.locations["cg"].whirl == "forward"
+
+
+@pytest.mark.slow
+def test_designed_lateral_ppmd_passes_its_verification(prob, tmp_path):
+    from dfwopt.lateral.stage import run_lateral_stage
+    res = run_lateral_stage(prob.lateral, prob.drilling, out_dir=tmp_path, quick=True,
+                            progress=False)
+    assert res.chosen is not None and res.chosen.verdict.passed
+    assert res.chosen.orbit_ratio <= prob.lateral.orbit_target
+    # every candidate was simulated, and the seed's values were judged by the same path
+    assert all(c.verdict is not None and c.runs is not None for c in res.candidates)
+    assert res.seed.verdict is not None
+    d = json.loads(json.dumps(res.to_dict(), default=float))
+    assert d["verification"]["passed"] is True
+    assert d["stabiliser_damping_n_s_per_m"] > 0
+    for p in d["ppmds"]:
+        assert {"mass_kg", "lateral_stiffness_n_per_m", "lateral_damping_n_s_per_m"} <= set(p)
+    # the runs of the chosen design: no contact, forward or no whirl at the CG and the bit
+    for r in res.chosen.runs.runs:
+        assert r.contact_fraction == 0.0
+        assert {r.locations["cg"].whirl, r.locations["bit"].whirl} <= {"forward", "none"}
+
+
+@pytest.mark.slow
+def test_study_writes_metrics_csv(tmp_path):
+    from dfwopt.studies import load, run_study
+    run_study(load("lateral_ppmd"), tmp_path, quick=True)
+    with open(tmp_path / "metrics.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == ["case", "location", "stabiliser_damping_n_s_per_m", "ppmd",
+                             "contact_fraction", "whirl", "orbit_max_m", "impacts_per_s",
+                             "peak_contact_force_n"]
+    assert {r["location"] for r in rows} == {"cg", "bit"}
+    assert {r["whirl"] for r in rows} <= {"forward", "backward", "rolling", "none", "mixed"}
+    assert len(rows) == 16
+    assert (tmp_path / "fig_5_43_5_44_orbits_startup.png").stat().st_size > 0
