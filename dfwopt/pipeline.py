@@ -20,7 +20,7 @@ from .errors import DfwoptError, InfeasibleError, VerificationError
 from .problem import Problem
 from .recording import Log
 from .sizing import SizingResult, size, verify_sizing
-from .verify import Verdict
+from .verdict import Verdict
 
 __all__ = ["Context", "StageOutcome", "Result", "solve", "STAGES"]
 
@@ -91,43 +91,28 @@ def sizing_stage(problem: Problem, earlier: dict, ctx: Context) -> StageOutcome:
 
 
 def _rotor_from_sizing(sz: SizingResult):
-    from .amb.rotor import FlywheelRotor
-    f = sz.flywheel
-    return FlywheelRotor.from_hollow_cylinder(f.outer_radius, f.inner_radius, f.length,
-                                              f.material.density)
-
-
-def drilling_motion(problem: Problem, amb, *, quick: bool = False):
-    """The BHA motion the bearings see in the AMB stage's drilling case (seed Table 5.7: roller
-    cone, ``amb.top_drive_speed``, ``amb.formation_stiffness``), from the nonlinear drillstring
-    simulator with its lateral degrees of freedom: a start-up, then the window of
-    ``amb.duration`` seconds after the top drive has reached speed and settled."""
-    from dataclasses import replace as _replace
-    from .amb.levitation import BHAMotion
-    from .drillstring.sim import simulate
-    bit = _replace(problem.drilling.roller_cone, formation_stiffness=amb.formation_stiffness)
-    settle = 3.0 if quick else 6.0
-    duration = min(amb.duration, 0.2) if quick else amb.duration
-    res = simulate(problem.drilling.bha, bit, [amb.top_drive_speed], initial="startup",
-                   lateral=True, t_end=settle + duration + 0.01, record=True)
-    if res.diverged[0]:
-        raise VerificationError("amb", [f"drilling case diverged: {res.status_text(0)}"])
-    m = BHAMotion.from_drillstring(res).window(settle, settle + duration)
-    acc = None if m.axial_acceleration is None else m.axial_acceleration
-    return BHAMotion(t=m.t - m.t[0], axial=m.axial - m.axial[0], lateral_a=m.lateral_a,
-                     lateral_b=m.lateral_b, axial_acceleration=acc), res
+    from .amb.stage import rotor_from_sizing
+    return rotor_from_sizing(sz)       # the flexible rotor with its parts (SPEC.md sec 7.3)
 
 
 def amb_stage(problem: Problem, earlier: dict, ctx: Context) -> StageOutcome:
     """Magnetic-bearing gains for the sized rotor (CasADi NLP + LMI certificate), verified by
     nonlinear levitation in the BHA motion of the drillstring simulator."""
     from .amb.stage import run_amb_stage
+    from .drillstring.motion import drilling_motion
     rotor = _rotor_from_sizing(earlier["sizing"].result)
-    motion, sim = drilling_motion(problem, problem.amb, quick=ctx.quick)
+    motion, sim = drilling_motion(problem.drilling, problem.amb, quick=ctx.quick)
     ctx.log("amb", f"BHA motion from the drillstring simulator: axial amplitude "
                    f"{sim.metrics.axial_velocity_amplitude_mm_per_s[0]:.3g} mm/s")
     res = run_amb_stage(problem.amb, rotor, motion, quick=ctx.quick)
     return StageOutcome("amb", res, tuple(getattr(res, "verdicts", ())))
+
+
+def rotordynamics_stage(problem: Problem, earlier: dict, ctx: Context) -> StageOutcome:
+    """The accepted gains on the flexible rotor (Campbell diagram, critical speeds, margins),
+    computed and checked in the AMB stage; this stage reports them as their own section."""
+    res = earlier["amb"].result.rotordynamics
+    return StageOutcome("rotordynamics", res, tuple(res.verdicts))
 
 
 def ppmd_stage(problem: Problem, earlier: dict, ctx: Context) -> StageOutcome:
@@ -152,12 +137,24 @@ def apmd_stage(problem: Problem, earlier: dict, ctx: Context) -> StageOutcome:
     return StageOutcome("apmd", res, tuple(res.verdicts))
 
 
+def lateral_stage(problem: Problem, earlier: dict, ctx: Context) -> StageOutcome:
+    """Lateral PPMDs and stabiliser damping on the FEM BHA: optuna on the linear 1X forced
+    orbit, every candidate verified by the nonlinear FEM simulation (contact, whirl)."""
+    from .lateral.stage import run_lateral_stage
+    res = run_lateral_stage(problem.lateral, problem.drilling, out_dir=ctx.out_dir,
+                            storage=ctx.storage, seed=ctx.seed, quick=ctx.quick,
+                            progress=ctx.log.enabled, log=ctx.log)
+    return StageOutcome("lateral", res, tuple(res.verdicts))
+
+
 #: (name, function, predicate on the problem saying whether it runs)
 STAGES: tuple[tuple[str, Callable, Callable[[Problem], bool]], ...] = (
     ("sizing", sizing_stage, lambda p: True),
     ("amb", amb_stage, lambda p: p.amb is not None),
+    ("rotordynamics", rotordynamics_stage, lambda p: p.amb is not None),
     ("ppmd", ppmd_stage, lambda p: p.ppmd is not None),
     ("apmd", apmd_stage, lambda p: p.apmd is not None),
+    ("lateral", lateral_stage, lambda p: getattr(p, "lateral", None) is not None),
 )
 
 
@@ -210,8 +207,10 @@ class Result:
         if self.error is not None:
             err = {"stage": getattr(self.error, "stage", ""), "message": str(self.error)}
             if isinstance(self.error, InfeasibleError):
-                err["violations"] = [{"constraint": v.name, f"amount_{v.unit}": v.amount,
-                                      "detail": v.detail} for v in self.error.violations]
+                # the constraint-table scheme of every stage: value keys with a "unit" beside
+                err["violations"] = [{"constraint": v.name, "amount": v.amount,
+                                      "unit": v.unit or "1", "detail": v.detail}
+                                     for v in self.error.violations]
             if isinstance(self.error, VerificationError):
                 err["reasons"] = list(self.error.reasons)
             d["error"] = err

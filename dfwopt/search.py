@@ -19,6 +19,7 @@ Nothing here knows about drilling. A search is an optuna study whose trials are 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import logging
 import math
@@ -37,7 +38,9 @@ import sqlalchemy
 from optuna.trial import TrialState
 
 __all__ = ["storage_url", "sqlite_url", "open_storage", "open_study", "problem_of", "n_done",
-           "fail_orphans", "derived_seed", "run_trials", "quiet_optuna", "PROBLEM_ATTR"]
+           "fail_orphans", "derived_seed", "run_trials", "quiet_optuna", "PROBLEM_ATTR",
+           "hashed_study_name", "tpe_sampler", "nsga2_sampler", "masked_url", "require_pdc",
+           "trial_target"]
 
 PROBLEM_ATTR = "dfwopt_problem"
 _WORKER_ATTR = "dfwopt_worker"
@@ -346,3 +349,49 @@ def _deferred_sigint():
         yield lambda: bool(hits)
     finally:
         signal.signal(signal.SIGINT, old)
+
+
+# ----------------------------------------------------------------------------- stage helpers
+# What every optuna-based stage (ppmd, apmd) needs in the same way: a study name that is a hash
+# of the problem (the same problem resumes the same study), the samplers' settings, a storage
+# URL fit to print, the bit check and the "quick" rule.
+def hashed_study_name(prefix: str, problem: Mapping) -> str:
+    """``PREFIX-HASH``: the first 10 hex digits of the SHA-1 of ``problem`` as sorted JSON."""
+    h = hashlib.sha1(json.dumps(problem, sort_keys=True).encode())
+    return f"{prefix}-{h.hexdigest()[:10]}"
+
+
+def tpe_sampler(seed: int) -> optuna.samplers.TPESampler:
+    """The single-objective sampler of the searches: multivariate TPE, 20 random start-up trials;
+    it reads each trial's constraints (set by :func:`run_trials`) on its own."""
+    return optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=20)
+
+
+def nsga2_sampler(seed: int, population_size: int = 24) -> optuna.samplers.NSGAIISampler:
+    """The multi-objective (pareto) sampler of the searches."""
+    return optuna.samplers.NSGAIISampler(population_size=population_size, seed=seed)
+
+
+def masked_url(url: str | None) -> str:
+    """A storage URL fit to print and store: the password hidden; ``"memory"`` for None."""
+    if url is None:
+        return "memory"
+    try:
+        return sqlalchemy.engine.make_url(storage_url(url)).render_as_string(hide_password=True)
+    except Exception:  # noqa: BLE001 - only for display
+        return url.split("@")[-1]
+
+
+def require_pdc(drilling, stage: str, file: str = "<problem>") -> None:
+    """Raise :class:`~dfwopt.errors.ProblemError` unless the drilling section's bit is a PDC bit
+    (the linear delay models the searches evaluate are those of a PDC bit)."""
+    if drilling.bit != "pdc":
+        from .errors import ProblemError
+        raise ProblemError(file, "drilling.bit", f"the {stage} stage's linear (delay) model is "
+                                                 "that of a PDC bit; set bit = 'pdc'")
+
+
+def trial_target(n_trials: int, quick: bool, *, divisor: int, least: int) -> int:
+    """Trials a search runs: ``n_trials``, or with ``quick`` ``max(least, n_trials // divisor)``
+    (each stage states its ``divisor`` and ``least``)."""
+    return max(int(least), int(n_trials) // int(divisor)) if quick else int(n_trials)

@@ -37,10 +37,12 @@ class Check:
                 f"({'ok' if self.passed else 'FAILS'}: limit {self.sense} {self.limit:.4g})")
 
     def to_dict(self) -> dict:
-        key = f"_{self.unit}" if self.unit else ""
+        """A row of a constraint table (the keys of every stage: ``value``, ``bound``, ``unit``
+        (the unit suffix, ``"1"`` when dimensionless), ``sense``)."""
         return {"name": self.name, "scenario": self.scenario,
-                f"value{key}": self.value if math.isfinite(self.value) else None,
-                f"limit{key}": self.limit, "sense": self.sense, "passed": self.passed}
+                "value": self.value if math.isfinite(self.value) else None,
+                "bound": self.limit, "unit": self.unit or "1", "sense": self.sense,
+                "passed": self.passed}
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,230 @@
+"""The APMD section of the report (called by :mod:`dfwopt.report` and the apmd study): every
+number is read from the :class:`~dfwopt.apmd.result.APMDResult` and every verdict is chosen by a
+condition on it; the figures are drawn from the histories the stage simulated."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..drillstring.params import rad_s_to_rpm
+from .model import loop_response
+
+__all__ = ["render_section", "draw_figures", "seed_explanation", "startup_explanation"]
+
+#: a module whose natural frequency is this many times the bounce frequency (or more) rides
+#: with the BHA like unsprung mass; this many times less and it is isolated from it
+_RIGID_FACTOR = 3.0
+
+
+def _stability(a: float, margin: float) -> str:
+    if a > 0:
+        return "unstable"
+    return "stable" if a <= -margin else f"stable, short of the margin -{margin:g} 1/s"
+
+
+def _simulated(res, name, label):
+    return res.metrics.get(name, {}).get("simulated", {}).get(label)
+
+
+def seed_explanation(res) -> str:
+    """Why the seed's design passes or fails, from the result (one paragraph)."""
+    seed = next((c for c in res.candidates if c.name == "seed_design"), None)
+    if seed is None:
+        return ""
+    sv = res.verdicts[list(res.candidates).index(seed)]
+    rpm = rad_s_to_rpm(res.design_point[0])
+    wd = res.dominant_frequency
+    if sv.passed:
+        return (f"The seed's design ({seed.n_modules} x {seed.module_mass:.0f} kg modules) "
+                f"passes verification in dfwopt's models: linear abscissa {seed.abscissa:+.2f} "
+                f"1/s ({_stability(seed.abscissa, res.margin)}).")
+    parts = []
+    K, m = seed.loop.stiffness, seed.module_mass
+    if K > 0:
+        ws = math.sqrt(K / m)
+        ratio = ws / wd
+        head = (f"at {K:.2g} N/m a {m:.0f} kg module's natural frequency is about {ws:.0f} "
+                f"rad/s, {ratio:.2g} times the bounce frequency ({wd:.0f} rad/s)")
+        if ratio >= _RIGID_FACTOR:
+            on0, on1 = rad_s_to_rpm(res.onset_speed), rad_s_to_rpm(res.onset_speed_seed_rigid)
+            small = abs(on0 - on1) < 0.1 * on0
+            where = (f"still above the design speed of {rpm:.0f} rpm" if on1 > rpm else
+                     f"below the design speed of {rpm:.0f} rpm")
+            parts.append(f"{head}, so the modules ride almost rigidly with the BHA and act as "
+                         f"unsprung mass ({seed.n_modules * m:.0f} kg moves the onset "
+                         f"{'only ' if small else ''}from about {on0:.0f} to {on1:.0f} rpm, "
+                         f"{where})")
+        elif ratio <= 1.0 / _RIGID_FACTOR:
+            parts.append(f"{head}, so the modules are isolated from the BHA and hardly act on it")
+        else:
+            parts.append(f"{head}, near the mode it should damp, with {seed.loop.damping:.2g} "
+                         "N s/m of damping per module")
+    else:
+        parts.append(f"its equivalent bearing stiffness is {K:.3g} N/m (not positive), so a "
+                     "module is not held on its bearing")
+    a = seed.abscissa
+    lin = f"their linear abscissa is {a:+.2f} 1/s ({_stability(a, res.margin)})"
+    steady = _simulated(res, seed.name, "steady")
+    if steady and steady["axial_velocity_amplitude_m_per_s"] > res.vibration_limit:
+        lin += " and the simulated bounce persists"
+    else:
+        lin += f" and the simulation rejects it ({sv.reason[:160]})"
+    text = "Why the seed's design fails verification in dfwopt's models: " + "; ".join(parts) \
+        + "; " + lin + "."
+    b = res.best
+    if b is not None and b.loop.stiffness > 0:
+        wb = math.sqrt(b.loop.stiffness / b.module_mass)
+        verb = "lower" if b.loop.stiffness < K else "raise" if b.loop.stiffness > K else "keep"
+        text += (f" A proof mass damps when it is tuned near the mode it damps: dfwopt's gains "
+                 f"{verb} the equivalent stiffness to {b.loop.stiffness:.3g} N/m per module "
+                 f"(natural frequency {wb:.0f} rad/s, {wb / wd:.2g} times the bounce frequency) "
+                 f"with {b.loop.damping:.3g} N s/m of damping.")
+    elif b is None:
+        text += " No candidate of the search passed verification either."
+    return text
+
+
+def startup_explanation(res) -> str:
+    """The best design's start-up (reported, not a pass criterion), from the result."""
+    if res.best is None:
+        return ""
+    b = _simulated(res, res.best.name, "startup")
+    if not b:
+        return ""
+    settled = b["axial_velocity_amplitude_m_per_s"] <= res.vibration_limit
+    first = ("the vibration dies out in the end" if settled else
+             "the bounce reached on the way persists (near onset the model is bistable: the "
+             "stable steady state coexists with a bounce cycle)")
+    peak_r, peak_i = b["peak_relative_displacement_m"], b["peak_current_a"]
+    touch = peak_r > res.catcher_clearance
+    over = peak_i > res.current_limit
+    text = ("Start-up with the bit on bottom (simulated and reported, not required): "
+            f"{first}; the rotor's relative displacement peaks at {peak_r * 1e3:.3g} mm "
+            f"(clearance {res.catcher_clearance * 1e3:.3g} mm) with a demanded current of "
+            f"{peak_i:.3g} A (I_sat {res.current_limit:.3g} A)")
+    if touch or over:
+        what = []
+        if touch:
+            what.append("the rotor would touch down on its catcher bearing")
+        if over:
+            what.append("the coil current would saturate")
+        text += (", so " + " and ".join(what) + ": the top drive passes through low speeds "
+                 "where the bounce grows before the modules can hold it. With these modules, "
+                 "bring the bit to bottom after the top drive is at speed.")
+    else:
+        text += ", within the clearance and I_sat."
+    return text
+
+
+def render_section(doc, res, out_dir) -> None:
+    """The APMD section of the report: seed vs dfwopt, every candidate, the figures."""
+    doc.h("APMD: flywheel modules as active proof-mass dampers (seed sec 5.5)")
+    w, k_c = res.design_point
+    amp = res.bare_amplitude
+    motion = (f"simulated bit-bounce {amp * 1e3:.3g} mm/s" if amp > res.vibration_limit else
+              f"simulated axial velocity amplitude {amp * 1e3:.3g} mm/s (no bit-bounce)")
+    doc.p(f"Design point: {rad_s_to_rpm(w):.0f} rpm, k_c {k_c / 1e6:.4g} MN/m, BHA "
+          f"{res.bha_mass:,.0f} kg. Bare BHA: spectral abscissa "
+          f"{res.bare_abscissa:+.3f} 1/s ({_stability(res.bare_abscissa, res.margin)}), "
+          f"{motion} at {res.dominant_frequency:.1f} rad/s.")
+    seed = next((c for c in res.candidates if c.name == "seed_design"), None)
+    best = res.best
+    if seed is not None:
+        sv = res.verdicts[list(res.candidates).index(seed)]
+        rows = [["modules", seed.n_modules, best.n_modules if best else "-"],
+                ["axial stiffness per module [N/m]", seed.loop.stiffness,
+                 best.loop.stiffness if best else "-"],
+                ["axial damping per module [N s/m]", seed.loop.damping,
+                 best.loop.damping if best else "-"],
+                ["G_p / G_d [-, s]", f"{seed.gp:.4g} / {seed.gd:.3g}",
+                 f"{best.gp:.4g} / {best.gd:.3g}" if best else "-"],
+                ["linear abscissa [1/s]", seed.abscissa, best.abscissa if best else "-"],
+                ["verified (steady + kick)", sv.passed, bool(best)]]
+        for lab in ("steady", "kick", "startup"):
+            a = _simulated(res, seed.name, lab)
+            b = _simulated(res, best.name, lab) if best else None
+            if a:
+                rows.append([f"{lab}: axial velocity amplitude [mm/s]",
+                             a["axial_velocity_amplitude_m_per_s"] * 1e3,
+                             b["axial_velocity_amplitude_m_per_s"] * 1e3 if b else "-"])
+                rows.append([f"{lab}: peak relative displacement [mm]",
+                             a["peak_relative_displacement_m"] * 1e3,
+                             b["peak_relative_displacement_m"] * 1e3 if b else "-"])
+                rows.append([f"{lab}: peak coil current [A]", a["peak_current_a"],
+                             b["peak_current_a"] if b else "-"])
+        doc.table(["quantity", f"seed design ({seed.n_modules} x {seed.loop.stiffness:.2g} N/m, "
+                               f"{seed.loop.damping:.2g} N s/m)", "dfwopt"], rows)
+        doc.p(seed_explanation(res))
+    start = startup_explanation(res)
+    if start:
+        doc.p(start)
+    doc.table(["candidate", "modules", "K [N/m]", "C [N s/m]", "abscissa [1/s]", "verdict"],
+              [[c.name, c.n_modules, c.loop.stiffness, c.loop.damping, c.abscissa,
+                "PASS" if v.passed else "FAIL: " + v.reason[:120]]
+               for c, v in zip(res.candidates, res.verdicts)])
+    try:
+        figs = draw_figures(res, Path(out_dir))
+    except Exception as exc:  # noqa: BLE001 - a figure never costs the report
+        doc.p(f"(figures not drawn: {exc})")
+        return
+    for key, cap in (("velocities", "Bit axial and rotary velocity before and after the "
+                      "APMD (Figs 5.75-5.78)"),
+                     ("amb", "Relative displacement, coil current, actuator force and "
+                      "amplifier voltage of a module (Figs 5.79-5.82)")):
+        if key in figs:
+            doc.figure(figs[key], cap)
+
+
+def draw_figures(res, out_dir: Path) -> dict:
+    """Figs 5.75-5.82 from the stage's histories: bit axial and rotary velocity before and after
+    the APMD, the modules' relative displacement, coil current, actuator force and amplifier
+    voltage. Returns ``{"velocities": path, "amb": path}`` (what could be drawn)."""
+    from ..recording import subplots
+    chosen = res.best or res.candidates[0]
+    bare, run = res.bare_history, res.histories.get(chosen.name)
+    if bare is None or run is None:
+        return {}
+    out = {}
+    j = 0                                          # the small-kick steady scenario
+    fig, ax = subplots(2, 1, figsize=(7, 5), sharex=True)
+    ax[0].plot(bare.t, bare.axial_velocity[0] * 1e3, lw=0.6, label="before (bare BHA)")
+    ax[0].plot(run.t, run.axial_velocity[j] * 1e3, lw=0.8, label=f"after ({chosen.name})")
+    ax[0].set_ylabel("bit axial velocity [mm/s]")
+    ax[1].plot(bare.t, rad_s_to_rpm(bare.bit_speed[0]), lw=0.6)
+    ax[1].plot(run.t, rad_s_to_rpm(run.bit_speed[j]), lw=0.8)
+    ax[1].set_ylabel("bit speed [rpm]")
+    out["velocities"] = _finish(fig, ax, out_dir / "apmd_velocities.png")
+    rel = run.proof_mass_displacement[:, 0]
+    fig, ax = subplots(4, 1, figsize=(7, 8), sharex=True)
+    labels = ["steady", "kick", "startup"][:rel.shape[0]]
+    for k, lab in enumerate(labels):
+        r = np.nan_to_num(rel[k])
+        i, v = loop_response(chosen.loop, run.t, r)
+        f = -chosen.loop.k_x * r - chosen.loop.k_i * i
+        ax[0].plot(run.t, np.abs(r) * 1e3, lw=0.7, label=lab)
+        ax[1].plot(run.t, i, lw=0.7)
+        ax[2].plot(run.t, f * 1e-3, lw=0.7)
+        ax[3].plot(run.t, v, lw=0.7)
+    ax[0].axhline(res.catcher_clearance * 1e3, c="k", ls="--", lw=0.8)
+    for lim, a in ((res.current_limit, ax[1]), (res.voltage_limit, ax[3])):
+        a.axhline(lim, c="k", ls="--", lw=0.8)
+        a.axhline(-lim, c="k", ls="--", lw=0.8)
+    ax[0].set_ylabel("|relative disp.| [mm]")
+    ax[0].set_yscale("log")
+    ax[1].set_ylabel("coil current [A]")
+    ax[2].set_ylabel("actuator force [kN]")
+    ax[3].set_ylabel("amplifier voltage [V]")
+    out["amb"] = _finish(fig, ax, out_dir / "apmd_amb.png")
+    return out
+
+
+def _finish(fig, ax, path: Path) -> Path:
+    """Time axis label on the last panel, legend on the first, grids; write the PNG."""
+    from ..recording import save_figure
+    ax[-1].set_xlabel("time [s]")
+    ax[0].legend(fontsize=8)
+    for a in ax:
+        a.grid(alpha=0.3)
+    return save_figure(fig, path)

@@ -1,0 +1,94 @@
+"""The APMD stage's record: candidates and the result (data only; rendered by
+:mod:`dfwopt.apmd.render`)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..drillstring.params import rad_s_to_rpm
+from .model import ModuleLoop
+
+__all__ = ["APMDCandidate", "APMDResult"]
+
+
+@dataclass(frozen=True)
+class APMDCandidate:
+    """A proposed APMD: ``n_modules`` modules with axial gains ``gp``, ``gd``."""
+
+    name: str
+    n_modules: int
+    gp: float
+    gd: float
+    module_mass: float
+    abscissa: float                 #: linear model [1/s]
+    source: str
+    loop: ModuleLoop = field(repr=False, compare=False, default=None)
+
+    def to_dict(self, bha_mass: float) -> dict:
+        return {"name": self.name, "n_modules": self.n_modules, "gp": self.gp, "gd_s": self.gd,
+                "module_mass_kg": self.module_mass,
+                "total_mass_kg": self.n_modules * self.module_mass,
+                "mass_ratio": self.n_modules * self.module_mass / bha_mass,
+                "stiffness_n_per_m": self.loop.stiffness,
+                "damping_n_s_per_m": self.loop.damping,
+                "abscissa_per_s": self.abscissa, "source": self.source}
+
+
+
+@dataclass(frozen=True)
+class APMDResult:
+    """The APMD stage's decision: the accepted design (or None), every candidate's verdict, and
+    what the report draws (the bare BHA's and every candidate's simulated histories)."""
+
+    best: APMDCandidate | None
+    candidates: tuple
+    verdicts: tuple
+    bare_abscissa: float            #: linear model of the bare BHA [1/s]
+    bare_amplitude: float           #: simulated axial velocity amplitude of the bare BHA [m/s]
+    dominant_frequency: float       #: of the bare BHA's bit-bounce [rad/s]
+    design_point: tuple             #: (speed [rad/s], k_c [N/m])
+    bha_mass: float                 #: [kg]
+    metrics: dict                    #: name -> per-candidate dict of simulated peaks
+    study: dict
+    vibration_limit: float = 1e-3   #: the verification's axial velocity amplitude limit [m/s]
+    margin: float = 0.0             #: required abscissa <= -margin [1/s]
+    #: no-module onset speed of the bare BHA, and with the seed design's modules added rigidly
+    #: (unsprung) [rad/s] (SPEC.md 3.3: stable above it)
+    onset_speed: float = float("nan")
+    onset_speed_seed_rigid: float = float("nan")
+    catcher_clearance: float = float("nan")      #: [m]
+    current_limit: float = float("nan")          #: I_sat [A]
+    voltage_limit: float = float("nan")          #: [V]
+    bare_history: Any = field(default=None, repr=False, compare=False)   #: SimResult
+    histories: dict = field(default_factory=dict, repr=False, compare=False)  #: name -> SimResult
+
+    def summary(self) -> str:
+        if self.best is None:
+            return "no APMD design verified"
+        b = self.best
+        return (f"{b.n_modules} x {b.module_mass:.0f} kg modules, G_p {b.gp:.4g}, G_d "
+                f"{b.gd:.3g} s (K {b.loop.stiffness:.3g} N/m, C {b.loop.damping:.3g} N s/m), "
+                f"abscissa {b.abscissa:+.3f} 1/s")
+
+
+    def to_dict(self) -> dict:
+        cands = []
+        for c, v in zip(self.candidates, self.verdicts):
+            d = c.to_dict(self.bha_mass)
+            d |= self.metrics.get(c.name, {})
+            d["verified"] = bool(v.passed)
+            d["verification"] = v.to_dict()
+            cands.append(d)
+        return {"best": None if self.best is None else next(
+                    c for c in cands if c["name"] == self.best.name),
+                "candidates": cands,
+                "design_point": {"speed_rpm": rad_s_to_rpm(self.design_point[0]),
+                                 "formation_stiffness_n_per_m": self.design_point[1],
+                                 "bha_mass_kg": self.bha_mass},
+                "bare_bha": {"abscissa_per_s": self.bare_abscissa,
+                             "axial_velocity_amplitude_m_per_s": self.bare_amplitude,
+                             "dominant_frequency_rad_per_s": self.dominant_frequency,
+                             "onset_speed_rpm": rad_s_to_rpm(self.onset_speed),
+                             "onset_speed_seed_modules_rigid_rpm":
+                                 rad_s_to_rpm(self.onset_speed_seed_rigid)},
+                "study": self.study}

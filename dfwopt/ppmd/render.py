@@ -1,0 +1,89 @@
+"""The PPMD section of the report (called by :mod:`dfwopt.report`): every sentence and number
+from the :class:`~dfwopt.ppmd.result.PPMDResult`; the figure is drawn from the time histories
+the stage simulated (nothing is simulated here)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..drillstring.params import rad_s_to_rpm
+from ..drillstring.disturbances import describe_scenarios
+from .model import ratios
+
+__all__ = ["render_section"]
+
+
+def render_section(doc, res, out_dir) -> None:
+    """The PPMD section: the design, the seed's universal tuning beside it, every candidate's
+    verdict, and start-up time histories with and without it."""
+    doc.h("PPMD: passive proof-mass damper (seed sec 3.4, 4, 5.2)")
+    lo, hi = min(p[0] for p in res.points), max(p[0] for p in res.points)
+    klo, khi = min(p[1] for p in res.points), max(p[1] for p in res.points)
+    bare = res.no_ppmd_worst_abscissa
+    doc.p(f"Objective ({res.kind}): the spectral abscissa of the linear delay model "
+          f"(Chebyshev discretisation, Newton-refined) at {len(res.points)} points over "
+          f"{rad_s_to_rpm(lo):.0f}-{rad_s_to_rpm(hi):.0f} rpm x {klo / 1e6:.0f}-"
+          f"{khi / 1e6:.0f} MN/m, required <= -{res.margin:g} 1/s. Without a PPMD the "
+          f"worst point has abscissa {bare:+.3f} 1/s ("
+          + ("unstable" if bare > 0 else "stable" if bare <= -res.margin else
+             "stable, but short of the margin") + f"). Study "
+          f"{res.study.get('name')} ({res.study.get('n_trials')} trials, "
+          f"{res.study.get('sampler')}, storage {res.study.get('storage')}).")
+    rows = []
+    universal_label = "seed's universal tuning, same mass"
+    if res.universal is not None and res.universal.ppmd is not None:
+        r = ratios(res.bha, res.universal.ppmd)
+        universal_label = (f"seed's universal tuning ({r['natural_frequency_rad_per_s']:.3g} "
+                           f"rad/s, zeta {r['damping_ratio']:.3g}), same mass")
+    for label, c in (("dfwopt (best verified)", res.best), (universal_label, res.universal)):
+        if c is None or c.ppmd is None:
+            continue
+        d = c.to_dict(res.bha)
+        rows.append([label, d["mass_kg"], d.get("mass_ratio", ""), d["stiffness_n_per_m"],
+                     d["damping_n_s_per_m"], d.get("natural_frequency_rad_per_s", ""),
+                     d.get("damping_ratio", ""), d["worst_abscissa_per_s"]])
+    doc.table(["design", "mass [kg]", "mass ratio", "k [N/m]", "c [N s/m]",
+               "natural frequency [rad/s]", "damping ratio", "worst abscissa [1/s]"], rows)
+    doc.table(["candidate", "worst abscissa [1/s]", "verdict"],
+              [[c.name(), c.worst_abscissa, "PASS" if c.verdict.passed else
+                "FAIL: " + c.verdict.reason[:160]] for c in res.candidates
+               if c.verdict is not None])
+    rejected = [c for c in res.candidates if c.verdict is not None and not c.verdict.passed
+                and c.worst_abscissa <= -res.margin]
+    scen = f" ({describe_scenarios(res.scenarios)})" if res.scenarios else ""
+    doc.p("Verification: each candidate is simulated at every verification point "
+          f"({len(res.verification_points)}) under the disturbance set{scen}."
+          + (f" {len(rejected)} candidate(s) that meet the linear margin were rejected by the "
+             "simulation (the verdicts above say why)." if rejected else ""))
+    bm = res.basin_margins
+    if bm and "best" in bm:
+        w, k = bm["point"]
+        b = bm["best"]
+        u = bm.get("seed_universal_tuning")
+        cap = lambda d, key: " (or more: the largest probed)" if d[key] else ""  # noqa: E731
+        doc.p(f"Basin margin at {rad_s_to_rpm(w):.0f} rpm, k_c {k / 1e6:.0f} MN/m (the largest "
+              "disturbance, either sign, from which the design returns to steady drilling; "
+              "batched bisection to "
+              f"{100 * b['basin_margin_depth_tolerance']:.2g} % and "
+              f"{1e3 * b['basin_margin_velocity_tolerance_m_per_s']:.2g} mm/s): the accepted "
+              f"design rides out a depth-of-cut step of "
+              f"{100 * b['basin_margin_depth_fraction']:.3g} %"
+              f"{cap(b, 'basin_margin_depth_capped')} and a velocity kick of "
+              f"{1e3 * b['basin_margin_velocity_m_per_s']:.3g} mm/s"
+              f"{cap(b, 'basin_margin_velocity_capped')}"
+              + (f"; the seed's universal tuning {100 * u['basin_margin_depth_fraction']:.3g} % "
+                 f"and {1e3 * u['basin_margin_velocity_m_per_s']:.3g} mm/s." if u else "."))
+    if res.histories is None:
+        if res.history_error:
+            doc.p(f"(time-history figure not drawn: {res.history_error})")
+        return
+    from ..drillstring.figures import plot_time_histories
+    w, k = res.history_point
+    try:
+        path = plot_time_histories(res.histories, labels=["no PPMD", "with the PPMD"],
+                                   path=Path(out_dir) / "ppmd_histories.png",
+                                   title=f"Start-up at {rad_s_to_rpm(w):.0f} rpm, "
+                                         f"k_c {k / 1e6:.0f} MN/m")
+        doc.figure(path, "Penetration, axial and rotary velocity, WOB and TOB from a "
+                         "start-up, with and without the PPMD (Figs 5.17-5.32 style)")
+    except Exception as exc:  # noqa: BLE001 - a figure never costs the design
+        doc.p(f"(time-history figure not drawn: {exc})")

@@ -1,0 +1,509 @@
+"""The PPMD searches (optuna on the Chebyshev spectral abscissa) and their ranking.
+
+One optuna study per problem (:func:`study_name`, a hash of the objective's definition, so that
+the same problem resumes the same study and workers can join it: :func:`run_worker`). The
+objective is :func:`linear_objective` (batched: every design of a batch at every operating point
+in one Chebyshev call); :func:`search_ppmd` runs the study and :func:`_rank` turns its trials
+into candidates for verification (min_mass: the bisection of :func:`min_mass_design`).
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+from dataclasses import dataclass, replace
+
+import numpy as np
+import optuna
+from optuna.distributions import FloatDistribution
+from scipy.optimize import minimize, minimize_scalar
+
+from .. import search
+from ..drillstring.params import BHA, PPMD, Drilling, PDCBit, rad_s_to_rpm
+from ..errors import InfeasibleError, Violation
+from ..schema import build, to_plain
+from .model import abscissa_table, envelope_points, no_ppmd_abscissa, ppmd_from_ratios, ratios
+from .result import PPMDCandidate
+from .spec import PPMDSpec
+
+__all__ = ["study_name", "create_study", "search_ppmd", "run_worker", "min_mass_design",
+           "min_mass_by_simulation", "robust_by_simulation", "linear_objective", "SearchOutcome", "MASS_LADDER",
+           "DISTINCT_LOG", "DETUNE"]
+
+_MARGIN = "abscissa_plus_margin_per_s"      #: min_mass constraint: alpha + margin <= 0
+#: quick: a sixth of the trials, at least 30
+_QUICK = dict(divisor=6, least=30)
+
+
+def _space(spec: PPMDSpec) -> dict[str, FloatDistribution]:
+    d = {}
+    if spec.kind != "robust":
+        d["mass_ratio"] = FloatDistribution(*spec.mass_ratio, log=True)
+    d["natural_frequency"] = FloatDistribution(*spec.natural_frequency, log=True)
+    d["damping_ratio"] = FloatDistribution(*spec.damping_ratio, log=True)
+    if spec.torsional:
+        d["torsional_natural_frequency"] = FloatDistribution(*spec.torsional_natural_frequency,
+                                                             log=True)
+        d["torsional_damping_ratio"] = FloatDistribution(*spec.torsional_damping_ratio, log=True)
+    return d
+
+
+def _design(spec: PPMDSpec, bha: BHA, params: dict) -> PPMD:
+    mu = params.get("mass_ratio", spec.mass_budget_ratio)
+    return ppmd_from_ratios(bha, mu, params["natural_frequency"], params["damping_ratio"],
+                            params.get("torsional_natural_frequency"),
+                            params.get("torsional_damping_ratio"))
+
+
+def _points(spec: PPMDSpec, bit: PDCBit, quick: bool) -> np.ndarray:
+    if spec.kind == "min_mass":
+        kc = spec.formation_stiffness if spec.formation_stiffness is not None else bit.k_c
+        return np.array([[spec.speed, kc]])
+    grid = (3, 3) if quick else spec.envelope_grid
+    return envelope_points(spec.speed_range, spec.formation_stiffness_range, grid)
+
+
+def _problem(spec: PPMDSpec, drilling: Drilling, seed: int, quick: bool) -> dict:
+    """JSON-able definition of the objective (stored in the study; hashed for its name)."""
+    s = to_plain(spec)
+    for k in ("n_trials", "n_verify", "thresholds", "verification"):  # not the objective
+        s.pop(k)
+    return {"dfwopt": "ppmd/1", "spec": s, "drilling": to_plain(drilling), "seed": int(seed),
+            "quick": bool(quick)}
+
+
+def study_name(spec: PPMDSpec, drilling: Drilling, seed: int = 0, quick: bool = False) -> str:
+    """The study name of a problem: ``ppmd-KIND-HASH``; the same problem resumes the same study."""
+    return search.hashed_study_name(f"ppmd-{spec.kind}", _problem(spec, drilling, seed, quick))
+
+
+def _sampler(spec: PPMDSpec, seed: int) -> optuna.samplers.BaseSampler:
+    # min_mass: TPE reads each trial's constraint (set by search.run_trials) on its own
+    return search.nsga2_sampler(seed) if spec.kind == "pareto" else search.tpe_sampler(seed)
+
+
+def _directions(spec: PPMDSpec) -> list[str]:
+    return ["minimize", "minimize"] if spec.kind == "pareto" else ["minimize"]
+
+
+def linear_objective(spec: PPMDSpec, drilling: Drilling, points: np.ndarray):
+    """The batched objective of :func:`search.run_trials` for this problem: the worst linear
+    spectral abscissa over ``points`` of each design (and its mass ratio, by kind)."""
+    bha, bit = drilling.bha, drilling.pdc
+
+    def evaluate(param_list):
+        designs = [_design(spec, bha, p) for p in param_list]
+        worst = abscissa_table(bha, bit, designs, points,
+                               linearise_delay=spec.linearise_delay).max(axis=1)
+        out = []
+        for p, a in zip(param_list, worst):
+            if spec.kind == "min_mass":
+                out.append(([p["mass_ratio"]], {_MARGIN: a + spec.margin}))
+            elif spec.kind == "robust":
+                out.append(([a], None))
+            else:
+                out.append(([p["mass_ratio"], a], None))
+        return out
+
+    return evaluate
+
+
+@dataclass(frozen=True)
+class SearchOutcome:
+    """What a search found, before verification: ranked candidates and the study's record."""
+
+    kind: str
+    points: np.ndarray                       #: (n, 2) speed [rad/s], k_c [N/m] of the objective
+    candidates: tuple                        #: tuple[PPMDCandidate], best first
+    front: tuple                             #: pareto: tuple[PPMDCandidate], by mass
+    no_ppmd_abscissa: np.ndarray             #: (n,) bare BHA at the points [1/s]
+    study_name: str
+    storage: str
+    n_trials: int
+    n_trials_run: int
+
+
+def _candidate(spec, drilling, points, design: PPMD | None, source: str) -> PPMDCandidate:
+    a = abscissa_table(drilling.bha, drilling.pdc, [design], points,
+                       linearise_delay=spec.linearise_delay)[0]
+    j = int(np.argmax(a))
+    return PPMDCandidate(design, float(a[j]), (float(points[j, 0]), float(points[j, 1])), source)
+
+
+class _Tuner:
+    """Re-tune a PPMD of fixed mass ratio: Nelder-Mead on the log tuning (natural frequency,
+    damping ratio [, torsional pair]) minimising the worst abscissa over ``points``."""
+
+    def __init__(self, spec: PPMDSpec, drilling: Drilling, points: np.ndarray):
+        self.spec, self.bha, self.bit, self.points = spec, drilling.bha, drilling.pdc, points
+        self.keys = [k for k in _space(spec) if k != "mass_ratio"]
+        self.lo = np.log([getattr(spec, k)[0] for k in self.keys])
+        self.hi = np.log([getattr(spec, k)[1] for k in self.keys])
+
+    def x0(self, params: dict) -> np.ndarray:
+        return np.log([params[k] for k in self.keys])
+
+    def design(self, mu: float, x: np.ndarray) -> PPMD:
+        p = dict(zip(self.keys, np.exp(np.clip(x, self.lo, self.hi))), mass_ratio=mu)
+        return _design(self.spec, self.bha, p)
+
+    def alpha(self, mu: float, x: np.ndarray) -> float:
+        return float(abscissa_table(self.bha, self.bit, [self.design(mu, x)], self.points,
+                                    linearise_delay=self.spec.linearise_delay)[0].max())
+
+    def tune(self, mu: float, x0: np.ndarray, maxfev: int = 120) -> tuple[np.ndarray, float]:
+        r = minimize(lambda x: self.alpha(mu, x), x0, method="Nelder-Mead",
+                     options={"xatol": 2e-3, "fatol": 1e-4, "maxfev": maxfev})
+        x = np.clip(r.x, self.lo, self.hi)
+        return x, self.alpha(mu, x)
+
+
+def min_mass_design(spec: PPMDSpec, drilling: Drilling, start: dict, points: np.ndarray, *,
+                    rtol: float = 5e-3) -> tuple[PPMD | None, bool, float]:
+    """Refine a min_mass trial: bisection on the mass ratio, tuning re-optimised.
+
+    At each mass ratio the tuning (log natural frequency, log damping ratio, and the torsional
+    pair when designed) that minimises the abscissa is found by Nelder-Mead from the last
+    feasible tuning; the bisection keeps the lightest mass whose best tuning meets the margin,
+    to relative tolerance ``rtol``. It assumes that the best achievable abscissa falls as the
+    mass grows (true of every case checked; the result is re-evaluated either way).
+
+    Returns
+    -------
+    design : PPMD or None
+        None when even the re-tuned ``start`` misses the margin.
+    bound : bool
+        The lower search bound on the mass ratio binds.
+    alpha : float
+        Abscissa [1/s] of the returned design (or of the re-tuned start when None).
+    """
+    tuner = _Tuner(spec, drilling, points)
+    mu_hi = start["mass_ratio"]
+    x_hi, a_hi = tuner.tune(mu_hi, tuner.x0(start))
+    if a_hi > -spec.margin:
+        return None, False, a_hi
+    mu_lo = spec.mass_ratio[0]
+    x_lo, a_lo = tuner.tune(mu_lo, x_hi)
+    bound = a_lo <= -spec.margin
+    if bound:
+        mu_hi, x_hi, a_hi = mu_lo, x_lo, a_lo
+    while not bound and mu_hi - mu_lo > rtol * mu_hi:
+        mid = math.sqrt(mu_lo * mu_hi) if mu_hi / mu_lo > 2 else 0.5 * (mu_lo + mu_hi)
+        x, a = tuner.tune(mid, x_hi, maxfev=60)   # warm start: a short local re-tune
+        if a <= -spec.margin:
+            mu_hi, x_hi, a_hi = mid, x, a
+        else:
+            mu_lo = mid
+    return tuner.design(mu_hi, x_hi), bound, a_hi
+
+
+def search_ppmd(spec: PPMDSpec, drilling: Drilling, *, storage: str | None,
+                seed: int = 0, quick: bool = False, progress: bool = True,
+                in_memory: bool = False, require_margin: bool = True) -> SearchOutcome:
+    """Run (or resume) the search of ``spec`` and rank its candidates; no verification.
+
+    Parameters
+    ----------
+    spec : PPMDSpec
+    drilling : Drilling
+        ``bit`` must be ``"pdc"``.
+    storage : str or None
+        Storage URL (``sqlite:///...``, ``postgresql://...``). Required unless ``in_memory``.
+    seed : int
+        Sampler seed; the same seed and problem give the same trials.
+    quick : bool
+        A sixth of the trials (at least 30) and a 3 x 3 envelope grid.
+    progress : bool
+        tqdm bar on stderr.
+    in_memory : bool
+        Keep the study in memory (parameter studies that run many short searches).
+    require_margin : bool
+        robust: raise InfeasibleError when the best design misses the margin (default);
+        False: return it anyway (parameter studies mapping where the margin is lost).
+
+    Raises
+    ------
+    InfeasibleError
+        No design meets the margin within the bounds (names the constraint and by how much).
+    """
+    search.require_pdc(drilling, "ppmd")
+    bha, bit = drilling.bha, drilling.pdc
+    points = _points(spec, bit, quick)
+    bare = no_ppmd_abscissa(bha, bit, points, linearise_delay=spec.linearise_delay)
+    name = study_name(spec, drilling, seed, quick)
+    shown = "memory" if in_memory else search.masked_url(storage)
+    if spec.kind == "min_mass" and bare.max() <= -spec.margin:
+        none = PPMDCandidate(None, float(bare.max()), tuple(map(float, points[0])), "no ppmd")
+        return SearchOutcome(spec.kind, points, (none,), (), bare, name, shown, 0, 0)
+
+    st = optuna.storages.InMemoryStorage() if in_memory else search.open_storage(storage)
+    with search.quiet_optuna():
+        study = _open(spec, drilling, st, seed, quick)
+        study.sampler = _sampler(spec, search.derived_seed(seed, search.n_done(study)))
+        if progress:
+            print(f"ppmd: study {name} in {shown} ({spec.kind}); more workers can join with: "
+                  f"dfwopt worker {name} --storage URL", file=sys.stderr)
+        ran = search.run_trials(study, _space(spec), linear_objective(spec, drilling, points),
+                                target=search.trial_target(spec.n_trials, quick, **_QUICK),
+                                batch=_batch(spec),
+                                progress=progress, desc=f"ppmd {spec.kind}")
+        trials = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+    cands, front = _rank(spec, drilling, points, study, trials, require_margin)
+    return SearchOutcome(spec.kind, points, tuple(cands), tuple(front), bare, name, shown,
+                         len(trials), ran)
+
+
+def min_mass_by_simulation(spec: PPMDSpec, drilling: Drilling,
+                           found: SearchOutcome) -> SearchOutcome:
+    """min_mass with the simulation in the loop: the lightest PPMD that meets the linear margin
+    AND passes ``[ppmd.verification]``'s disturbance set.
+
+    The linear search's lightest design (``found.candidates[0]``) is verified first; when it
+    fails, :func:`dfwopt.drillstring.lightest.lightest_verified_ppmd` searches the tuning at
+    each mass against the simulation (the linear abscissa as the filter; every candidate of a
+    round in one simulator call) from that design's mass and tuning up. Candidates: the design
+    found (verified), then the linear lightest (for the record: it failed). Torsional designs
+    keep the linear candidates (the simulated search tunes the axial absorber only).
+    """
+    from ..drillstring.lightest import lightest_verified_ppmd
+    from ..drillstring.verification import verify_by_simulation
+    lin = found.candidates[0]
+    if spec.kind != "min_mass" or spec.torsional or lin.ppmd is None:
+        return found
+    bha, bit = drilling.bha, drilling.pdc
+    point = tuple(map(float, found.points[0]))
+    (v,) = verify_by_simulation(bha, bit, [lin.ppmd], [point], spec.verification)
+    if v.passed:
+        return replace(found, candidates=(lin,))
+    r = ratios(bha, lin.ppmd)
+    out = lightest_verified_ppmd(
+        bha, bit, point, spec.verification, margin=spec.margin, start_mass_ratio=r["mass_ratio"],
+        start_tuning=(r["natural_frequency_rad_per_s"], r["damping_ratio"]),
+        max_mass_ratio=spec.mass_ratio[1], natural_frequency_bounds=spec.natural_frequency,
+        damping_ratio_bounds=spec.damping_ratio, linearise_delay=spec.linearise_delay)
+    lin = replace(lin, source=lin.source + "; the linear minimum")
+    if out.design is None:
+        return replace(found, candidates=(lin,))
+    lo, hi = out.mass_bracket_kg
+    sim = _candidate(spec, drilling, found.points, out.design,
+                     f"simulation in the loop: lightest passing mass in ({lo:.0f}, {hi:.0f}] kg, "
+                     f"{out.n_simulated} runs in {out.n_rounds} simulator calls")
+    return replace(found, candidates=(sim, lin))
+
+
+def robust_by_simulation(spec: PPMDSpec, drilling: Drilling, found: SearchOutcome,
+                         verification_points) -> PPMDCandidate | None:
+    """robust with the simulation in the loop, when no linear candidate passed: the tunings of
+    the budget mass on a grid around the linear optimum (natural frequency x0.5-2, damping
+    ratio x0.25-4), filtered by the worst linear abscissa over the envelope grid, screened by
+    the start-up and verified by ``[ppmd.verification]`` at the verification points
+    (:func:`dfwopt.drillstring.lightest.verified_tuning_over_envelope`). None: none passed."""
+    from ..drillstring.lightest import verified_tuning_over_envelope
+    best = found.candidates[0]
+    if spec.kind != "robust" or spec.torsional or best.ppmd is None:
+        return None
+    r = ratios(drilling.bha, best.ppmd)
+    w0, z0 = r["natural_frequency_rad_per_s"], r["damping_ratio"]
+    tunings = [(w, z) for w in np.geomspace(0.5 * w0, 2.0 * w0, 21)
+               for z in np.geomspace(0.25 * z0, 4.0 * z0, 9)
+               if spec.natural_frequency[0] <= w <= spec.natural_frequency[1]
+               and spec.damping_ratio[0] <= z <= spec.damping_ratio[1]]
+    out = verified_tuning_over_envelope(drilling.bha, drilling.pdc, spec.mass_budget_ratio,
+                                        found.points, verification_points, spec.verification,
+                                        margin=spec.margin, tunings=tunings,
+                                        linearise_delay=spec.linearise_delay)
+    if out.design is None:
+        return None
+    return _candidate(spec, drilling, found.points, out.design,
+                      f"simulation in the loop: {out.n_passed} of {len(tunings)} tunings passed, "
+                      f"{out.n_simulated} runs")
+
+
+def _batch(spec: PPMDSpec) -> int:
+    return 8 if spec.kind == "pareto" else 1          # NSGA-II: part of a generation at once
+
+
+def _open(spec, drilling, storage, seed, quick) -> optuna.Study:
+    study = search.open_study(study_name(spec, drilling, seed, quick), storage,
+                              directions=_directions(spec),
+                              problem=_problem(spec, drilling, seed, quick))
+    study.set_user_attr("dfwopt_target", search.trial_target(spec.n_trials, quick, **_QUICK))
+    return study
+
+
+def create_study(spec: PPMDSpec, drilling: Drilling, storage: str, *, seed: int = 0,
+                 quick: bool = False) -> str:
+    """Create (or find) the study of a problem in ``storage`` without running trials.
+
+    Returns its name; workers (:func:`run_worker`) can then join it. The stage run with the
+    same problem, seed and storage uses the same study.
+    """
+    search.require_pdc(drilling, "ppmd")
+    with search.quiet_optuna():
+        return _open(spec, drilling, search.open_storage(storage), seed, quick).study_name
+
+
+#: min_mass: the candidates after the lightest are heavier by this factor each (re-tuned), so
+#: that a design the simulation rejects (e.g. a large-amplitude bit-bounce cycle that coexists
+#: with the linearly stable state) is followed by sturdier ones, not by near-copies.
+MASS_LADDER = 1.25
+#: robust: candidates differ from each other by at least this in some log-parameter.
+DISTINCT_LOG = 0.1
+#: robust: after the refined optimum, detuned variants of it (natural frequency x these, the
+#: damping ratio re-tuned) are proposed while they still meet the margin: in the simulator a
+#: start-up often ends in a large bit-bounce cycle that the linear optimum does not quench
+#: while a somewhat higher tuning does (min_mass_curve study). An ordering of the candidates
+#: for verification, not a change of the objective.
+DETUNE = (1.05, 1.1, 1.15, 1.2, 1.25, 1.3)
+
+
+def _rank(spec, drilling, points, study, trials, require_margin=True):
+    """Candidates best first (``n_verify`` of them, distinct), and the pareto front.
+
+    min_mass: the refined lightest design, then a ladder of heavier re-tuned ones. robust: the
+    best tunings that meet the margin and differ by ``DISTINCT_LOG``. pareto: front points that
+    meet the margin, the lightest first, then spaced by ``MASS_LADDER`` in mass.
+    Raises InfeasibleError when nothing meets the margin.
+    """
+    bha, k = drilling.bha, spec.n_verify
+    if not trials:
+        raise InfeasibleError("ppmd", [], "the study holds no completed trial")
+    if spec.kind == "min_mass":
+        feas = sorted((t for t in trials if t.constraints.get(_MARGIN, math.inf) <= 0),
+                      key=lambda t: t.params["mass_ratio"])
+        if feas:
+            start = feas[0].params
+        else:   # no trial met the margin: re-tune the closest one at the heaviest mass allowed
+            t = min(trials, key=lambda t: t.constraints.get(_MARGIN, math.inf))
+            start = dict(t.params, mass_ratio=spec.mass_ratio[1])
+        best, bound, alpha = min_mass_design(spec, drilling, start, points)
+        if best is None:
+            raise InfeasibleError("ppmd", [Violation(
+                "spectral_abscissa", alpha + spec.margin, "per_s",
+                f"best abscissa {alpha:.4g} 1/s vs required <= {-spec.margin:g} "
+                f"at {rad_s_to_rpm(points[0, 0]):.4g} rpm, k_c {points[0, 1] / 1e6:.4g} MN/m, "
+                f"with mass ratio <= {spec.mass_ratio[1]:g}")])
+        cands = [_candidate(spec, drilling, points, best, "refined" + (
+            " (mass_ratio lower bound binds)" if bound else ""))]
+        tuner = _Tuner(spec, drilling, points)
+        mu, x = best.mass / bha.mass, tuner.x0(_params(spec, bha, best))
+        while len(cands) < k and mu < spec.mass_ratio[1]:
+            mu = min(mu * MASS_LADDER, spec.mass_ratio[1])
+            x, _ = tuner.tune(mu, x)
+            cands.append(_candidate(spec, drilling, points, tuner.design(mu, x),
+                                    f"refined, {mu / (best.mass / bha.mass):.3g} x lightest"))
+        return cands, []
+    if spec.kind == "robust":
+        ordered = sorted(trials, key=lambda t: t.value)
+        tuner = _Tuner(spec, drilling, points)       # a local polish of the best trial
+        x, _ = tuner.tune(spec.mass_budget_ratio, tuner.x0(ordered[0].params))
+        mu = spec.mass_budget_ratio
+        cands = [_candidate(spec, drilling, points, tuner.design(mu, x),
+                            f"refined trial {ordered[0].number}")]
+        for fw in DETUNE:
+            if len(cands) >= k:
+                break
+            xv = x.copy()
+            xv[0] += math.log(fw)                     # natural frequency fixed, damping re-tuned
+            r = minimize_scalar(lambda z: tuner.alpha(mu, np.r_[xv[0], z, xv[2:]]),
+                                bounds=(tuner.lo[1], tuner.hi[1]), method="bounded",
+                                options={"xatol": 1e-2, "maxiter": 25})
+            xv[1] = r.x
+            c = _candidate(spec, drilling, points, tuner.design(mu, xv),
+                           f"refined, natural frequency x{fw:g}, damping re-tuned")
+            if c.worst_abscissa <= -spec.margin:
+                cands.append(c)
+        chosen = [(None, x)]
+        for t in ordered:
+            if len(cands) + len(chosen) - 1 >= k:
+                break
+            xt = np.log(list(t.params.values()))
+            meets = t.value <= -spec.margin or not require_margin
+            if meets and all(np.abs(xt - c).max() >= DISTINCT_LOG for _, c in chosen):
+                chosen.append((t, xt))
+        cands += [_candidate(spec, drilling, points, _design(spec, bha, t.params),
+                             f"trial {t.number}") for t, _ in chosen[1:]]
+        if require_margin and cands[0].worst_abscissa > -spec.margin:
+            raise InfeasibleError("ppmd", [_envelope_violation(spec, cands[0].worst_abscissa,
+                                                               spec.mass_budget_ratio)])
+        return cands, []
+    front = sorted(study.best_trials, key=lambda t: t.values[0])
+    ok = [t for t in front if t.values[1] <= -spec.margin]
+    if not ok:
+        t = min(front, key=lambda t: t.values[1])
+        raise InfeasibleError("ppmd", [_envelope_violation(spec, t.values[1],
+                                                           t.params.get("mass_ratio"))])
+    picked = [ok[0]]
+    for t in ok[1:]:
+        if len(picked) < k and t.values[0] >= MASS_LADDER * picked[-1].values[0]:
+            picked.append(t)
+    cands = [_candidate(spec, drilling, points, _design(spec, bha, t.params), f"trial {t.number}")
+             for t in picked]
+    front_c = [PPMDCandidate(_design(spec, bha, t.params), float(t.values[1]),
+                             (math.nan, math.nan), f"trial {t.number}") for t in front]
+    return cands, front_c
+
+
+def _params(spec: PPMDSpec, bha: BHA, p: PPMD) -> dict:
+    r = ratios(bha, p)
+    d = {"mass_ratio": r["mass_ratio"], "natural_frequency": r["natural_frequency_rad_per_s"],
+         "damping_ratio": r["damping_ratio"]}
+    if spec.torsional:
+        d["torsional_natural_frequency"] = r["torsional_natural_frequency_rad_per_s"]
+        d["torsional_damping_ratio"] = r["torsional_damping_ratio"]
+    return d
+
+
+def _envelope_violation(spec, worst, mu) -> Violation:
+    return Violation("worst_case_abscissa", worst + spec.margin, "per_s",
+                     f"best worst-case abscissa {worst:.4g} 1/s vs required <= {-spec.margin:g} "
+                     f"over {rad_s_to_rpm(spec.speed_range[0]):.4g}-"
+                     f"{rad_s_to_rpm(spec.speed_range[1]):.4g} rpm x "
+                     f"{spec.formation_stiffness_range[0] / 1e6:.4g}-"
+                     f"{spec.formation_stiffness_range[1] / 1e6:.4g} MN/m"
+                     + (f" with mass ratio {mu:.3g}" if mu is not None else ""))
+
+
+# ============================================================================ workers
+def run_worker(study: str, storage: str, n_trials: int | None = None, *, seed: int | None = None,
+               progress: bool = True) -> int:
+    """Join a ppmd study as a worker and run trials; return how many this worker finished.
+
+    The study's problem (PPMD section, drilling section, seed) is read from its user attributes,
+    so a worker on another machine needs only the storage URL and the study name.
+
+    Parameters
+    ----------
+    study : str
+        Study name (printed by the run that created it; :func:`study_name`).
+    storage : str
+        Storage URL, e.g. ``postgresql://user@host/db``.
+    n_trials : int, optional
+        Trials this worker runs; default: until the study holds its target number of trials.
+    seed : int, optional
+        Sampler seed; default one derived from the study's seed, the trials done and this
+        process id (workers must not replay each other's trials).
+    """
+    st = search.open_storage(storage)
+    with search.quiet_optuna():
+        try:
+            s = optuna.load_study(study_name=study, storage=st)
+        except KeyError:
+            raise ValueError(f"study {study!r}: no such study in {search.masked_url(storage)} "
+                             "(a worker "
+                             "joins a study that `dfwopt solve --storage URL` created)") from None
+        prob = search.problem_of(s)
+        if prob.get("dfwopt") != "ppmd/1":
+            raise ValueError(f"study {study!r} is not a dfwopt ppmd study")
+        where = f"<study {study}>"
+        spec = build(PPMDSpec, prob["spec"], where, "ppmd")
+        drilling = build(Drilling, prob["drilling"], where, "drilling")
+        s.sampler = _sampler(spec, seed if seed is not None else search.derived_seed(
+            prob["seed"], search.n_done(s), os.getpid()))
+        points = _points(spec, drilling.pdc, prob["quick"])
+        target = None if n_trials is not None else int(s.user_attrs.get("dfwopt_target", 0))
+        return search.run_trials(s, _space(spec), linear_objective(spec, drilling, points),
+                                 n_trials=n_trials, target=target, batch=_batch(spec),
+                                 progress=progress,
+                                 desc=f"worker {study}")
+

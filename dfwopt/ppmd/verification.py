@@ -1,0 +1,40 @@
+"""Verification of PPMD candidates by the nonlinear drillstring simulator: the operating points
+that matter and the simulation of every candidate there
+(:func:`dfwopt.drillstring.verification.verify_by_simulation`)."""
+from __future__ import annotations
+
+from dataclasses import replace
+
+from ..drillstring.params import Drilling
+from ..drillstring.verification import verify_by_simulation
+from .result import PPMDCandidate
+from .spec import PPMDSpec
+
+__all__ = ["verification_points", "verify_ppmd_candidates"]
+
+
+def verification_points(spec: PPMDSpec, cands, points) -> list[tuple[float, float]]:
+    """min_mass: the design point. Otherwise the envelope's corners and each candidate's worst
+    point (when it is not a corner)."""
+    if spec.kind == "min_mass":
+        return [tuple(map(float, points[0]))]
+    (s0, s1), (k0, k1) = spec.speed_range, spec.formation_stiffness_range
+    out = [(s0, k0), (s0, k1), (s1, k0), (s1, k1)]
+    for c in cands:
+        p = tuple(map(float, c.worst_point))
+        if all(abs(p[0] - q[0]) > 1e-9 * q[0] or abs(p[1] - q[1]) > 1e-9 * q[1] for q in out):
+            out.append(p)
+    return out
+
+
+def verify_ppmd_candidates(spec: PPMDSpec, drilling: Drilling, cands: list[PPMDCandidate],
+                           vpoints) -> list[PPMDCandidate]:
+    """Each candidate with its verdict: simulated at every verification point under every
+    scenario of ``[ppmd.verification]`` (the default set when it names none), for the time its
+    rightmost linear root asks for."""
+    # full-length simulations even when quick: they are cheap (batched), and a halved run
+    # cannot settle the start-up transient (the torsional mode decays in about 7 s)
+    verdicts = verify_by_simulation(drilling.bha, drilling.pdc, [c.ppmd for c in cands],
+                                    vpoints, spec.verification, stage="ppmd",
+                                    names=[c.name() for c in cands])
+    return [replace(c, verdict=v) for c, v in zip(cands, verdicts)]
