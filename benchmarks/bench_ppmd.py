@@ -9,8 +9,18 @@ per-point eigenvalue objective, measured in the same run.
   real part.
 
 Both run the same TPE search (same seed, in-memory storage) on the flywheel envelope
-100-140 rpm x 80-120 MN/m (4 x 4 grid), mass ratio 0.15. Run: ``python benchmarks/bench_ppmd.py
-[n_trials]``.
+100-140 rpm x 80-120 MN/m (4 x 4 grid), mass ratio 0.15.
+
+Then, in the same run, the min_mass trials at 105 rpm, 134.4 MN/m (mass ratio, natural frequency,
+damping ratio; margin 0.1 1/s), the same TPE search twice:
+
+* linear: the production objective (the spectral abscissa, the margin a constraint);
+* simulation in the loop: the abscissa as the cheap filter, then every trial of a batch of 8
+  that meets the margin simulated under the default disturbance set
+  (:func:`dfwopt.drillstring.verification.verify_by_simulation`, one simulator call per batch),
+  the verdict a second constraint.
+
+Run: ``python benchmarks/bench_ppmd.py [n_trials [n_sim_trials]]``.
 """
 from __future__ import annotations
 
@@ -23,6 +33,8 @@ import optuna
 
 from dfwopt import ppmd, search
 from dfwopt.dde import cheb
+
+from _machine import machine
 from dfwopt.drillstring import Drilling
 
 
@@ -39,13 +51,13 @@ def plain_abscissa(m, k_c, tau, p, N=20, _D=cheb(20)[1]):
     return np.delete(ev, np.argmin(np.abs(ev))).real.max()
 
 
-def main(n_trials: int = 100) -> None:
+def main(n_trials: int = 100, n_sim_trials: int = 64) -> None:
     d = Drilling()
     bha, bit = d.bha, d.pdc
     spec = ppmd.PPMDSpec(kind="robust", n_trials=n_trials, envelope_grid=(4, 4))
     pts = ppmd.envelope_points(spec.speed_range, spec.formation_stiffness_range, (4, 4))
     taus = 2 * np.pi / (bit.n_blades * pts[:, 0])
-    production = ppmd._evaluator(spec, d, pts)
+    production = ppmd.linear_objective(spec, d, pts)
 
     def plain(param_list):
         out = []
@@ -71,16 +83,68 @@ def main(n_trials: int = 100) -> None:
     a = ppmd.abscissa_table(bha, bit, designs, pts)
     b = np.array([[plain_abscissa(bha.mass, kc, t, p) for (_, kc), t in zip(pts, taus)]
                   for p in designs])
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"robust PPMD search, {len(pts)} envelope points per trial, {n_trials} TPE trials "
-          f"(load average {load:.2f}, OPENBLAS_NUM_THREADS="
+          f"({machine()}, OPENBLAS_NUM_THREADS="
           f"{os.environ.get('OPENBLAS_NUM_THREADS', 'unset')})")
     for name in rates:
         print(f"  {name:10s}: {rates[name]:8.2f} trials/s   best worst-case abscissa "
               f"{best[name]:+.4f} 1/s")
     print(f"  ratio production/plain: {rates['production'] / rates['plain']:.2f}")
     print(f"  objectives agree to {np.abs(a - b).max():.2e} 1/s on {a.size} (design, point) pairs")
+    sim_in_the_loop(n_sim_trials)
+
+
+def sim_in_the_loop(n_trials: int = 64, batch: int = 8) -> dict:
+    """Trials/s of the min_mass search at 105 rpm: linear objective vs simulation in the loop
+    (module docstring), the same TPE search, measured one after the other in this run."""
+    from dfwopt.drillstring.disturbances import VerificationSpec
+    from dfwopt.drillstring.params import rpm_to_rad_s
+    from dfwopt.drillstring.verification import verify_by_simulation
+    d = Drilling()
+    bha, bit = d.bha, d.pdc
+    w, kc = rpm_to_rad_s(105.0), 134.4e6
+    spec = ppmd.PPMDSpec(kind="min_mass", speed=w, formation_stiffness=kc, margin=0.1,
+                         mass_ratio=(0.05, 0.4), n_trials=n_trials)
+    pts = np.array([[w, kc]])
+    linear = ppmd.linear_objective(spec, d, pts)
+    vspec = VerificationSpec()
+    n_sim = [0]
+
+    def simulated(param_list):
+        out = linear(param_list)
+        designs = [ppmd._design(spec, bha, q) for q in param_list]
+        feas = [i for i, (_, c) in enumerate(out) if max(c.values()) <= 0]
+        passed = {}
+        if feas:
+            vs = verify_by_simulation(bha, bit, [designs[i] for i in feas], [(w, kc)], vspec)
+            passed = {i: v.passed for i, v in zip(feas, vs)}
+            n_sim[0] += len(feas)
+        return [(vals, dict(c, verification=0.0 if passed.get(i) else 1.0))
+                for i, (vals, c) in enumerate(out)]
+
+    rates, lightest = {}, {}
+    for name, objective in (("linear", linear), ("simulation in the loop", simulated)):
+        with search.quiet_optuna():
+            study = search.open_study(name, optuna.storages.InMemoryStorage(),
+                                      directions=["minimize"], problem={"bench": name})
+            study.sampler = ppmd._sampler(spec, seed=0)
+            t0 = time.perf_counter()
+            search.run_trials(study, ppmd._space(spec), objective, n_trials=n_trials,
+                              batch=batch, progress=False)
+            rates[name] = n_trials / (time.perf_counter() - t0)
+            ok = [t for t in study.trials if t.values and all(
+                v <= 0 for v in (t.constraints or {}).values())]
+            lightest[name] = min((t.params["mass_ratio"] for t in ok), default=float("nan"))
+    print(f"min_mass PPMD search at 105 rpm, 134.4 MN/m, {n_trials} TPE trials in batches of "
+          f"{batch} ({machine()})")
+    for name in rates:
+        print(f"  {name:24s}: {rates[name]:8.2f} trials/s   lightest feasible "
+              f"{lightest[name] * bha.mass:8.0f} kg")
+    print(f"  ratio linear/simulation: {rates['linear'] / rates['simulation in the loop']:.1f}"
+          f"  ({n_sim[0]} of {n_trials} trials met the margin and were simulated, "
+          f"{len(vspec.scenario_items())} scenarios each)")
+    return rates
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 100)
+    main(*(int(a) for a in sys.argv[1:3]))

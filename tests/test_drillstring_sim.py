@@ -11,7 +11,8 @@ from dfwopt.drillstring.params import (BHA, PPMD, PDCBit, RollerConeBit, ShockAb
                                        rad_s_to_rpm, rpm_to_rad_s)
 from dfwopt.drillstring.sim import (Lateral, LinearActuator, ProofMasses, simulate,
                                     steady_state)
-from dfwopt.drillstring.verify import VibrationThresholds, onset_speed, verify_candidates
+from dfwopt.drillstring.verification import (VibrationThresholds, onset_speed,
+                                             verify_by_simulation)
 
 BHA0 = BHA()
 PDC = PDCBit()
@@ -295,7 +296,7 @@ def test_bad_arguments_raise_value_errors_naming_them():
 def test_verification_names_the_failing_metric_point_and_scenario():
     ops = [(rpm_to_rad_s(80.0), 120e6), (rpm_to_rad_s(120.0), 120e6),
            (rpm_to_rad_s(140.0), 80e6)]
-    bare, ppmd = verify_candidates(BHA0, PDC, [None, UNIVERSAL], ops, VibrationThresholds(),
+    bare, ppmd = verify_by_simulation(BHA0, PDC, [None, UNIVERSAL], ops, VibrationThresholds(),
                                    names=["bare", "universal"])
     assert not bare.passed and not ppmd.passed
     failed = {(c.name, c.scenario) for c in bare.checks if not c.passed}
@@ -305,7 +306,7 @@ def test_verification_names_the_failing_metric_point_and_scenario():
     # start-up, and the verdict says so
     f120 = {c.scenario for c in ppmd.checks if not c.passed and "120 rpm" in c.name}
     assert f120 == {"startup"}
-    ok = verify_candidates(BHA0, PDC, [UNIVERSAL], ops[2:], VibrationThresholds())[0]
+    ok = verify_by_simulation(BHA0, PDC, [UNIVERSAL], ops[2:], VibrationThresholds())[0]
     assert ok.passed and ok.reason == "passed"
 
 
@@ -399,9 +400,9 @@ def test_verification_of_proof_mass_candidates_in_one_batch():
     th = VibrationThresholds()
     lag = LinearActuator(A=[[-200.0]], B=[[0.0, 0.0]], C=[0.0], D=[0.0, 0.0])  # inert
     four_act = ProofMasses(four.mass, four.stiffness, four.damping, actuator=lag)
-    v1, v4, v4a = verify_candidates(BHA0, PDC, [one, four, four_act], ops, th, stage="apmd",
+    v1, v4, v4a = verify_by_simulation(BHA0, PDC, [one, four, four_act], ops, th, stage="apmd",
                                     t_end=10.0)
-    ref = verify_candidates(BHA0, PDC, [f], ops, th, t_end=10.0)[0]
+    ref = verify_by_simulation(BHA0, PDC, [f], ops, th, t_end=10.0)[0]
     for a, b, c in zip(v1.checks, v4.checks, ref.checks):
         assert a.name == c.name and a.scenario == c.scenario
         assert a.value == pytest.approx(c.value, rel=1e-6, abs=1e-9)
@@ -409,7 +410,7 @@ def test_verification_of_proof_mass_candidates_in_one_batch():
     assert [a.value for a in v4a.checks] == [b.value for b in v4.checks]
     assert v1.stage == "apmd"
     with pytest.raises(ValueError, match="candidates"):
-        verify_candidates(BHA0, PDC, [one, f], ops, th)
+        verify_by_simulation(BHA0, PDC, [one, f], ops, th)
 
 
 # ---------------------------------------------------------------- properties

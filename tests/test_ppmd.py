@@ -48,7 +48,7 @@ def test_spec_reads_engineering_units_and_defaults():
               "p.toml", "ppmd")
     assert s.speed == pytest.approx(rpm_to_rad_s(105.0))
     assert s.speed_range[1] == pytest.approx(rpm_to_rad_s(130.0))
-    assert s.margin == 0.2 and s.n_verify == 5 and s.thresholds.max_off_bottom_fraction == 0.0
+    assert s.margin == 0.2 and s.n_verify == 5 and s.verification.max_off_bottom_fraction == 0.0
 
 
 @pytest.mark.parametrize("table, key", [
@@ -214,12 +214,31 @@ def test_rerun_resumes_the_study_and_a_worker_joins_it(tmp_path):
 
 # ----------------------------------------------------------------------------- stage
 def test_stage_keeps_failed_candidates_with_their_failing_metric(tmp_path):
-    # 105 rpm at 134.4 MN/m: the linearly stable lightest designs still bounce after a start-up
-    spec = ppmd.PPMDSpec(kind="min_mass", speed=rpm_to_rad_s(105.0), n_trials=30, n_verify=2)
+    # 105 rpm at 134.4 MN/m: the linearly stable lightest designs still bounce after a start-up,
+    # and with the mass capped at 8 % of the BHA no tuning the simulation tries rides it out
+    spec = ppmd.PPMDSpec(kind="min_mass", speed=rpm_to_rad_s(105.0), n_trials=30, n_verify=2,
+                         margin=0.1, mass_ratio=(0.005, 0.08))
     with pytest.raises(VerificationError) as e:
         ppmd.run_ppmd_stage(spec, D, out_dir=tmp_path, quick=True, progress=False)
-    assert len(e.value.reasons) == 2
-    assert all("FAILS" in r and "startup" in r for r in e.value.reasons)
+    assert len(e.value.reasons) == 1                    # the linear minimum, kept with its why
+    assert all("FAILS" in r for r in e.value.reasons)
+
+
+@pytest.mark.slow
+def test_min_mass_stage_searches_with_the_simulation_in_the_loop(tmp_path):
+    """Issue 14: the lightest PPMD that passes the disturbance set at 105 rpm, 134.4 MN/m is at
+    most 16.2 t (the old ladder of linear-optimal tunings: 17.85 t); the linear minimum is kept
+    with its failing verdict; the accepted design's basin margins are in result.json."""
+    spec = ppmd.PPMDSpec(kind="min_mass", speed=rpm_to_rad_s(105.0), n_trials=60, n_verify=2,
+                         margin=0.1, mass_ratio=(1e-4, 1.0))
+    res = ppmd.run_ppmd_stage(spec, D, out_dir=tmp_path, progress=False)
+    d = res.to_dict()
+    assert d["best"]["verified"] and d["best"]["mass_kg"] <= 16.2e3
+    assert d["best"]["source"].startswith("simulation in the loop")
+    assert d["best"]["worst_abscissa_per_s"] <= -spec.margin
+    lin = d["candidates"][1]
+    assert not lin["verified"] and lin["mass_kg"] < 0.5 * d["best"]["mass_kg"]
+    assert d["basin_margin_depth_fraction"] > 0 and d["basin_margin_velocity_m_per_s"] > 0
 
 
 @pytest.mark.slow
@@ -239,14 +258,16 @@ def test_stage_returns_a_verified_design_and_its_record(tmp_path):
 # ----------------------------------------------------------------------------- studies
 @pytest.mark.slow
 def test_min_mass_curve_point_at_105_rpm_beside_the_seed():
-    from dfwopt.drillstring.verify import VibrationThresholds
     from dfwopt.studies import min_mass_curve as mmc
-    row = mmc.curve_point(D, 105.0, BIT.k_c, 0.1, n_trials=40, n_ladder=8,
-                          mass_ratio_bounds=(1e-4, 1.0), seed=0, thresholds=VibrationThresholds())
-    assert set(mmc.COLUMNS[:6]) <= set(row)
-    # linear minimum far below the seed's 17 t; the lightest simulated-verified design near it
+    row = mmc.curve_point(D, 105.0, BIT.k_c, 0.1, n_trials=40, mass_ratio_bounds=(1e-4, 1.0),
+                          seed=0)
+    assert set(mmc.COLUMNS) == set(row)
+    # linear minimum far below the seed's 17 t; the lightest simulated-verified design (the
+    # simulation in the loop) at most 16.2 t, with a basin it returns to
     assert row["sprung_mass_kg"] < 0.5 * mmc.SEED_105["sprung_mass_kg"]
-    assert 0.6 < row["verified_sprung_mass_kg"] / mmc.SEED_105["sprung_mass_kg"] < 1.3
+    assert 0.6 * mmc.SEED_105["sprung_mass_kg"] < row["verified_sprung_mass_kg"] <= 16.2e3
+    assert row["verified_sprung_mass_bracket_low_kg"] < row["verified_sprung_mass_kg"]
+    assert row["basin_margin_depth_fraction"] > 0
     assert row["unsprung_mass_kg"] == pytest.approx(49e3, rel=0.15) and row["unsprung_verified"]
     assert row["unsprung_mass_kg"] > 2.5 * row["verified_sprung_mass_kg"]
 
@@ -270,3 +291,4 @@ def test_ppmd_studies_write_their_outputs(tmp_path, name, files):
             header = next(csv.reader(f))
         assert header[:6] == ["speed_rpm", "sprung_mass_kg", "sprung_stiffness_n_per_m",
                               "sprung_damping_n_s_per_m", "unsprung_mass_kg", "verified"]
+        assert "basin_margin_depth_fraction" in header     # issue 14: the curve gains it

@@ -52,8 +52,9 @@ P_BIT = 8
 P_N = P_BIT + bits.B_N
 (P_SOFF, P_HASF, P_MF, P_KF, P_CF, P_HASFT, P_JF, P_KFT, P_CFT,
  P_HASA, P_MA, P_KA, P_CA,
- P_HASL, P_KL, P_CL, P_E0, P_RCL, P_KB, P_MUW, P_SINA, P_VREG, P_SURFMEM,
- NPAR) = range(P_BIT + bits.NBIT, P_BIT + bits.NBIT + 24)
+ P_HASL, P_KL, P_CL, P_E0, P_RCL, P_KB, P_MUW, P_SINA, P_VREG, P_SURFMEM, P_TJUDGE,
+ NPAR) = range(P_BIT + bits.NBIT, P_BIT + bits.NBIT + 25)
+# P_TJUDGE: time [s] from which off-bottom steps are also counted over the rest of the run
 
 # --- state indices (state[p, i]); proof masses follow at NS0 + 2 j, actuator states after -----
 (S_X, S_V, S_PHI, S_W, S_XF, S_VF, S_PHIF, S_WF, S_XA, S_VA, S_Y, S_VY, S_Z, S_VZ, NS0) = range(15)
@@ -65,8 +66,9 @@ P_N = P_BIT + bits.B_N
 
 # --- metric accumulators (acc[p, i]) -------------------------------------------------------
 (A_VMAX, A_VMIN, A_WMAX, A_WMIN, A_WSUM, A_NOFF, A_N, A_WOBMAX, A_TOBMAX, A_X0, A_X1,
- A_ACCMAX, A_VMAX1, A_VMIN1, A_VMAX2, A_VMIN2, NACC) = range(17)
-# A_V*1 / A_V*2: axial velocity extremes over the first / second half of the window
+ A_ACCMAX, A_VMAX1, A_VMIN1, A_VMAX2, A_VMIN2, A_NOFFRUN, NACC) = range(18)
+# A_V*1 / A_V*2: axial velocity extremes over the first / second half of the window;
+# A_NOFFRUN: off-bottom steps from t = P_TJUDGE to the end (not only in the window)
 
 STATUS_OK, STATUS_BLOWUP, STATUS_HISTORY, STATUS_FAST = 0, 1, 2, 3
 V_LIMIT = 50.0  # m/s: an axial velocity beyond this is a blow-up
@@ -359,6 +361,8 @@ def simulate_batch(par, state0, hist0, L, pm_m, pm_k, pm_c, aA, aB, aC, aD, fmax
                     Hv[ir_h] = out[10]
                 Hp[ir_h] = s[S_PHI]
                 Hw[ir_h] = s[S_W]
+                if t >= pr[P_TJUDGE]:
+                    acc[p, A_NOFFRUN] += 1.0 - out[3]
                 if k >= k_window:
                     v = s[S_V]
                     w = s[S_W]

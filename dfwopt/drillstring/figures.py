@@ -8,13 +8,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .params import rad_s_to_rpm  # noqa: E402
+from ..recording import save_figure, subplots
+from .params import rad_s_to_rpm
 
 __all__ = ["plot_time_histories", "plot_orbits", "CHANNELS"]
 
@@ -54,8 +51,8 @@ def plot_time_histories(result, runs: Sequence[int] | None = None,
         raise ValueError(f"channels: unknown {bad}; known: {sorted(CHANNELS)}")
     t = result.t
     sel = np.ones(t.size, bool) if t_range is None else (t >= t_range[0]) & (t <= t_range[1])
-    fig, axes = plt.subplots(len(channels), 1, figsize=(7.5, 1.8 * len(channels) + 0.6),
-                             sharex=True, squeeze=False)
+    fig, axes = subplots(len(channels), 1, figsize=(7.5, 1.8 * len(channels) + 0.6),
+                         sharex=True, squeeze=False)
     for k, i in enumerate(runs):
         lab = labels[k] if labels is not None else \
             f"run {i}, {rad_s_to_rpm(result.speed_rad_s[i]):.0f} rpm"
@@ -71,10 +68,7 @@ def plot_time_histories(result, runs: Sequence[int] | None = None,
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, Path(path), dpi=120, tight=False)
 
 
 def plot_orbits(result, runs: Sequence[int] | None = None, labels: Sequence[str] | None = None,
@@ -83,7 +77,7 @@ def plot_orbits(result, runs: Sequence[int] | None = None, labels: Sequence[str]
     """Lateral orbits (y, z) [mm] of ``runs`` (seed Figs 5.43-5.44), with the clearance circle."""
     runs = list(range(result.lateral_y.shape[0])) if runs is None else list(runs)
     sel = result.t >= t_from
-    fig, ax = plt.subplots(figsize=(4.8, 4.8))
+    fig, ax = subplots(figsize=(4.8, 4.8))
     for k, i in enumerate(runs):
         lab = labels[k] if labels is not None else f"run {i}"
         ax.plot(result.lateral_y[i][sel] * 1e3, result.lateral_z[i][sel] * 1e3, lw=0.6,
@@ -97,7 +91,4 @@ def plot_orbits(result, runs: Sequence[int] | None = None, labels: Sequence[str]
     ax.set_ylabel("z [mm]")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, Path(path), dpi=120, tight=False)

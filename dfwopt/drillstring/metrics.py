@@ -9,9 +9,16 @@ Definitions (all over the steady window ``t >= t_end - window``, the transient d
 * **off-bottom fraction** [1]: the fraction of time steps with the bit off bottom (bit-bounce;
   PDC: depth of cut <= 0, roller cone: bit above the formation surface).
 * **amplitude growth** [1]: the axial-velocity amplitude over the second half of the window
-  divided by that over the first half, both floored at 1e-3 mm/s: < 1 decaying, 1 quiet,
-  > 1 growing (a near-onset state that has not settled; the torsional mode's slow speed swing
-  can make the bit-bounce come and go over 10-20 s).
+  divided by that over the first half, both floored at ``GROWTH_FLOOR_MM_PER_S`` (1e-6 mm/s,
+  far above round-off, far below any limit): < 1 decaying, 1 quiet, > 1 growing. The floor is
+  low so that a quiet phase cannot hide growth: a linearly unstable design whose bounce
+  collapsed (the bit re-cuts its surface) regrows from ~1e-4 mm/s, which a 1e-3 mm/s floor
+  would call "quiet".
+* **off-bottom time** [s]: time off bottom from the judged start of the run (the scenario's
+  disturbance; after the ramp of a start-up) to its end, not only in the window: a design that
+  returns to steady drilling from a small disturbance never bounces on the way, while a
+  linearly unstable one bounces whenever its growing mode has grown, even if the bounce
+  collapses and the window falls in the quiet phase before it regrows.
 * **mean ROP** [m/s]: collar advance over the window divided by its length.
 * **peak WOB** [N], **peak TOB** [N m]: maxima over the window.
 
@@ -27,8 +34,11 @@ import numpy as np
 
 from . import _kernels as K
 
-__all__ = ["Metrics", "axial_velocity_amplitude", "stick_slip_severity", "off_bottom_fraction",
-           "mean_rop", "dominant_frequency"]
+#: floor of both halves' amplitudes in the growth ratio [mm/s] (module docstring)
+GROWTH_FLOOR_MM_PER_S = 1e-6
+
+__all__ = ["Metrics", "GROWTH_FLOOR_MM_PER_S", "axial_velocity_amplitude", "stick_slip_severity",
+           "off_bottom_fraction", "mean_rop", "dominant_frequency"]
 
 
 @dataclass(frozen=True)
@@ -43,6 +53,7 @@ class Metrics:
     peak_tob_n_m: np.ndarray
     peak_bha_acceleration_m_per_s2: np.ndarray
     amplitude_growth: np.ndarray
+    off_bottom_time_s: np.ndarray
     window_s: float
 
     @classmethod
@@ -65,8 +76,10 @@ class Metrics:
             peak_wob_n=acc[:, K.A_WOBMAX].copy(),
             peak_tob_n_m=acc[:, K.A_TOBMAX].copy(),
             peak_bha_acceleration_m_per_s2=acc[:, K.A_ACCMAX].copy(),
-            amplitude_growth=np.maximum(0.5e3 * (acc[:, K.A_VMAX2] - acc[:, K.A_VMIN2]), 1e-3)
-            / np.maximum(0.5e3 * (acc[:, K.A_VMAX1] - acc[:, K.A_VMIN1]), 1e-3),
+            amplitude_growth=np.maximum(0.5e3 * (acc[:, K.A_VMAX2] - acc[:, K.A_VMIN2]),
+                                        GROWTH_FLOOR_MM_PER_S)
+            / np.maximum(0.5e3 * (acc[:, K.A_VMAX1] - acc[:, K.A_VMIN1]), GROWTH_FLOOR_MM_PER_S),
+            off_bottom_time_s=acc[:, K.A_NOFFRUN] * dt,
         )
         bad = np.asarray(diverged, bool) | (acc[:, K.A_N] == 0.0)
         for k, v in out.items():
@@ -74,6 +87,11 @@ class Metrics:
             v[bad] = np.inf
             out[k] = v
         return cls(window_s=float(window_s), **out)
+
+    def take(self, idx) -> "Metrics":
+        """The metrics of runs ``idx`` (an index array or slice)."""
+        return Metrics(window_s=self.window_s, **{f.name: getattr(self, f.name)[idx]
+                                                  for f in fields(self) if f.name != "window_s"})
 
     def run(self, i: int) -> dict:
         """Metrics of run ``i`` as a JSON-able dict (keys with unit suffixes)."""

@@ -44,7 +44,7 @@ Model (x downwards = penetration, phi = bit angle; SI units)
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import Sequence
 
 import numpy as np
@@ -58,7 +58,7 @@ from .params import BHA, PPMD, PDCBit, RollerConeBit, ShockAbsorber
 __all__ = ["Lateral", "LinearActuator", "ProofMasses", "SimResult", "simulate", "steady_state",
            "default_step", "INITIAL_CONDITIONS"]
 
-INITIAL_CONDITIONS = ("steady", "startup")
+INITIAL_CONDITIONS = ("steady", "startup", "tag_bottom")
 
 
 @dataclass(frozen=True)
@@ -156,6 +156,22 @@ class SimResult:
     def status_text(self, i: int) -> str:
         return self.STATUS_TEXT[int(self.status[i])]
 
+    def take(self, idx) -> "SimResult":
+        """The runs ``idx`` (an index array or slice) as a SimResult of their own."""
+        idx = np.arange(self.diverged.size)[idx]
+        per_run = {"initial": tuple(self.initial[i] for i in idx) if self.initial else ()}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in ("t", "dt", "initial"):
+                continue
+            if f.name == "metrics":
+                per_run[f.name] = v.take(idx)
+            elif v is not None and np.ndim(v) >= 1:
+                per_run[f.name] = v[idx] if np.shape(v)[0] == self.diverged.size else v
+            else:
+                per_run[f.name] = v
+        return SimResult(t=self.t, dt=self.dt, **per_run)
+
 
 def steady_state(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s: float,
                  formation_stiffness: float | None = None, unsprung_mass: float = 0.0) -> dict:
@@ -209,7 +225,10 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
              ramp_s: float = 2.0, t_end: float = 20.0, dt: float | None = None,
              record: bool = True, record_dt: float | None = None, window_s: float | None = None,
              lateral: bool | Lateral = False, max_delay_s: float = 10.0,
-             surface: str = "trajectory") -> SimResult:
+             surface: str = "trajectory", sprung_kick_m_per_s=0.0,
+             rotary_kick_rad_per_s=0.0, depth_of_cut_step=0.0,
+             prior_formation_stiffness=None, prior_static_load=None,
+             approach_velocity_m_per_s=0.0, judge_from_s=None) -> SimResult:
     """Simulate P drilling runs at once (seed eqs 3.1-3.32, 5.1; see the module docstring).
 
     Parameters
@@ -221,11 +240,26 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
     unsprung_mass : scalar or (P,) mass [kg] added rigidly to the collar.
     proof_masses : :class:`ProofMasses` (APMD) or a tuple (mass, stiffness, damping) of
         (M,) or (P, M) arrays; optional.
-    initial : ``"steady"`` (steady drilling state plus an axial velocity kick
-        ``perturbation_m_per_s``) or ``"startup"`` (bit at rest on a flat bottom, W_0 applied
-        at t = 0, top drive ramped linearly from rest to w_d over ``ramp_s``); one for all
+    initial : ``"steady"`` (steady drilling state plus the kicks and steps below),
+        ``"startup"`` (bit at rest on a flat bottom, W_0 applied at t = 0, top drive ramped
+        linearly from rest to w_d over ``ramp_s``) or ``"tag_bottom"`` (the bit spinning at
+        w_d off bottom, the drill pipe wound up by C_T w_d only, touching a flat bottom at
+        t = 0 with axial velocity ``approach_velocity_m_per_s``, W_0 applied); one for all
         runs or a list of P.
-    perturbation_m_per_s : scalar or (P,) axial velocity kick of the steady start [m/s].
+    perturbation_m_per_s : scalar or (P,) axial velocity kick of the collar at the steady
+        start [m/s].
+    sprung_kick_m_per_s : scalar or (P,) axial velocity kick [m/s] of every sprung mass (PPMD,
+        proof masses, shock-absorber sub) at the steady start; opposite to the collar's kick
+        it puts energy into every axial mode, not only the collar's.
+    rotary_kick_rad_per_s : scalar or (P,) bit-speed kick of the steady start [rad/s].
+    depth_of_cut_step : scalar or (P,) step of the depth of cut at the steady start, as a
+        fraction of the steady depth of cut (PDC): the bit and everything on it displaced by
+        ``fraction * d / n`` against the surface the previous blade left.
+    prior_formation_stiffness, prior_static_load : scalar or (P,), optional: the steady start
+        is the steady state of this k_c [N/m] / W_0 [N] while the run drills at the run's
+        (a formation change, a step in W_0).
+    judge_from_s : scalar or (P,): time [s] from which ``metrics.off_bottom_time_s`` counts
+        (default: 0 for steady starts and tagging bottom, the ramp time for a start-up).
     t_end, dt : duration and fixed step [s]; ``dt`` defaults to :func:`default_step` of the
         fastest natural frequency in the batch.
     record, record_dt : keep histories, sampled every ``record_dt`` (default ``dt``).
@@ -265,6 +299,20 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
     if np.any(m_extra < 0):
         raise ValueError("unsprung_mass: must be >= 0 kg")
     pert = _broadcast(perturbation_m_per_s, (P,), "perturbation_m_per_s")
+    rel_kick = _broadcast(sprung_kick_m_per_s, (P,), "sprung_kick_m_per_s")
+    rot_kick = _broadcast(rotary_kick_rad_per_s, (P,), "rotary_kick_rad_per_s")
+    d_step = _broadcast(depth_of_cut_step, (P,), "depth_of_cut_step")
+    v_app = _broadcast(approach_velocity_m_per_s, (P,), "approach_velocity_m_per_s")
+    kc_pre = kc.copy() if prior_formation_stiffness is None else _broadcast(
+        prior_formation_stiffness, (P,), "prior_formation_stiffness")
+    w0_pre = np.full(P, bha.static_load) if prior_static_load is None else _broadcast(
+        prior_static_load, (P,), "prior_static_load")
+    if np.any(kc_pre <= 0) or np.any(w0_pre <= 0):
+        raise ValueError("prior_formation_stiffness, prior_static_load: must be > 0")
+    judge = np.where([s_ == "startup" for s_ in inits], ramp_s, 0.0) if judge_from_s is None \
+        else _broadcast(judge_from_s, (P,), "judge_from_s")
+    if not is_pdc and np.any(d_step != 0):
+        raise ValueError("depth_of_cut_step: defined for a PDC bit only")
     lat = Lateral() if lateral is True else (lateral or None)
     if surface not in ("memory", "trajectory"):
         raise ValueError(f"surface: must be 'memory' or 'trajectory', got {surface!r}")
@@ -312,8 +360,10 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
         if M:
             w_fast[p] = max(w_fast[p], float(np.max(np.sqrt(pm_k[p] / pm_m[p]))),
                             0.25 * float(np.max(pm_c[p] / pm_m[p])))
-        hist0[p], stuck0[p] = _initial_state(x0[p], par[p], bha, bit, kc[p], w_d[p], pert[p],
-                                             shocks[p], M, inits[p], ramp_s)
+        par[p, K.P_TJUDGE] = judge[p]
+        hist0[p], stuck0[p] = _initial_state(
+            x0[p], par[p], bha, bit, kc[p], w_d[p], pert[p], shocks[p], M, inits[p], ramp_s,
+            rel_kick[p], rot_kick[p], d_step[p], kc_pre[p], w0_pre[p], v_app[p])
     if dt is None:
         dt = default_step(float(np.max(w_fast)))
     if not (dt > 0 and math.isfinite(dt)):
@@ -404,33 +454,53 @@ def _fill_parameters(pr, bha, bit, k_c, w_d, m_extra, surface, ppmd, absorber, l
     return w_fast
 
 
-def _initial_state(s, pr, bha, bit, k_c, w_d, perturbation, absorber, M, initial, ramp_s):
+def _initial_state(s, pr, bha, bit, k_c, w_d, perturbation, absorber, M, initial, ramp_s,
+                   sprung_kick=0.0, rotary_kick=0.0, depth_step=0.0, k_c_prior=None,
+                   static_load_prior=None, approach_velocity=0.0):
     """Fill the initial state ``s`` of one run; return (history row, starts stuck).
 
     The bit starts at x_b = 0 (PDC) or at its static penetration W_0/k_c below the surface
     (roller cone, ``steady`` only); with a shock absorber the collar sits W_0/k_abs below the
-    bit sub (the absorber carries W_0); PPMD and proof masses start with the collar."""
+    bit sub (the absorber carries W_0); PPMD and proof masses start with the collar. A steady
+    start is the steady state of ``k_c_prior`` and ``static_load_prior`` (default the run's),
+    then kicked (collar ``perturbation``, every sprung mass ``sprung_kick``, bit speed
+    ``rotary_kick``) and its depth of cut stepped by ``depth_step``."""
     pdc = isinstance(bit, PDCBit)
     steady = initial == "steady"
-    xb0 = 0.0 if (pdc or not steady) else bha.static_load / k_c
+    k_c_prior = k_c if k_c_prior is None else k_c_prior
+    w0 = bha.static_load if static_load_prior is None else static_load_prior
+    xb0 = 0.0 if (pdc or not steady) else w0 / k_c_prior
+    if steady and pdc and depth_step:
+        ss0 = steady_state(replace(bha, static_load=w0), bit, w_d, k_c_prior)
+        xb0 += depth_step * ss0["depth_of_cut_m"] / bit.n_blades
     s[K.S_X] = xb0
     if absorber is not None:
         s[K.S_XA] = xb0
         if absorber.stiffness > 0:
-            s[K.S_X] = xb0 + bha.static_load / absorber.stiffness
+            s[K.S_X] = xb0 + w0 / absorber.stiffness
     s[K.S_XF] = s[K.S_X]
     for j in range(M):
         s[K.NS0 + 2 * j] = s[K.S_X]
-    if not steady:  # start-up: at rest on a flat bottom, top drive ramped from rest; any
+    if initial == "startup":  # at rest on a flat bottom, top drive ramped from rest; any
         pr[K.P_RAMP] = ramp_s  # earlier blade pass (older angle) saw the same flat surface
         return (0.0, 0.0, 0.0, w_d), True
-    ss = steady_state(bha, bit, w_d, k_c)
+    if initial == "tag_bottom":  # spinning off bottom, touching a flat bottom at t = 0
+        pr[K.P_TH0] = bha.torsional_damping * w_d / bha.torsional_stiffness
+        s[K.S_W] = s[K.S_WF] = w_d
+        v = approach_velocity
+        s[K.S_V] = s[K.S_VF] = s[K.S_VA] = v
+        for j in range(M):
+            s[K.NS0 + 2 * j + 1] = v
+        return (0.0, 0.0, 0.0, w_d), False
+    ss = steady_state(replace(bha, static_load=w0), bit, w_d, k_c_prior)
     v0 = ss["rop_m_per_s"]
     pr[K.P_TH0] = ss["drive_lag_rad"]
-    s[K.S_W] = w_d
+    s[K.S_W] = w_d + rotary_kick
     s[K.S_WF] = w_d  # a torsional PPMD ring spins with the collar
     s[K.S_V] = v0 + perturbation
-    s[K.S_VF] = s[K.S_VA] = v0
+    s[K.S_VF] = s[K.S_VA] = v0 + sprung_kick
     for j in range(M):
-        s[K.NS0 + 2 * j + 1] = v0
-    return (xb0, v0, 0.0, w_d), False
+        s[K.NS0 + 2 * j + 1] = v0 + sprung_kick
+    # the surface the previous blades left: steady drilling of the prior state (PDC: x_b = 0
+    # now, before the depth step; roller cone: the advancing wavy surface)
+    return (0.0 if pdc else xb0, v0, 0.0, w_d), False

@@ -10,13 +10,17 @@ At each speed (65-130 rpm, PDC bit, k_c = 134.4 MN/m, Table 5.1's 87 t BHA):
   the linear model); with margin 0 it is the closed form ``8 k_c / (n Omega)^2 - m`` that
   inverts ``rpm* = 60/(n pi) sqrt(2 k_c / m)`` (``unsprung_onset_mass_kg``).
 
-Each design is then simulated by the nonlinear model (:func:`dfwopt.drillstring.verify.
-verify_candidates`: a small kick from steady drilling and a start-up from rest). A linearly
-stable design can still sustain a large bit-bounce cycle after a start-up (the model is
-bistable near the onset), so behind the lightest sprung design a ladder of heavier ones (mass
-x1.25 per step, each with a small grid of tunings around the lightest one's, all meeting the
-margin) is simulated in the same batch and ``verified_sprung_mass_kg`` is the lightest of them
-that passed (the seed searched by numerical integration alone, hence its heavier 17 t).
+Each design is then simulated by the nonlinear model under the default disturbance set
+(:func:`dfwopt.drillstring.verification.verify_by_simulation`: a kick of every mode from steady
+drilling, a 25 % depth-of-cut step and a start-up from rest). A linearly stable design can still
+sustain a large bit-bounce cycle after a start-up (the model is bistable near the onset), so
+``verified_sprung_mass_kg`` is the lightest PPMD that passes the set, searched with the
+simulation in the loop (:func:`dfwopt.drillstring.lightest.lightest_verified_ppmd`: at each
+probed mass a grid of tunings, filtered by the linear margin, screened by the start-up and
+verified by the whole set, all candidates of a round in one simulator call; the mass bracketed
+to 2 %). ``basin_margin_depth_fraction`` is that design's basin margin
+(:func:`dfwopt.drillstring.basin.basin_margins`: the largest depth-of-cut step, as a fraction
+of the steady depth of cut, from which it returns to steady drilling).
 
 Outputs: ``curve.csv`` (speed_rpm, sprung_mass_kg, sprung_stiffness_n_per_m,
 sprung_damping_n_s_per_m, unsprung_mass_kg, verified, then the extra columns), ``seed.csv``
@@ -24,35 +28,37 @@ sprung_damping_n_s_per_m, unsprung_mass_kg, verified, then the extra columns), `
 """
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .. import ppmd  # noqa: E402
+from ..drillstring.linear import onset_speed_rpm  # noqa: E402
 from ..drillstring.params import PPMD, Drilling, rpm_to_rad_s  # noqa: E402
-from ..drillstring.verify import VibrationThresholds, verify_candidates  # noqa: E402
+from ..drillstring.basin import basin_margins  # noqa: E402
+from ..drillstring.disturbances import VerificationSpec  # noqa: E402
+from ..drillstring.lightest import lightest_verified_ppmd  # noqa: E402
+from ..drillstring.verification import verify_by_simulation  # noqa: E402
+from ..recording import atomic_write, csv_text, save_figure, subplots  # noqa: E402
+from . import study_params  # noqa: E402
 
 #: Seed sec 5.2 at 105 rpm: 49 t unsprung, 17 t sprung on 42.4 MN/m and 0.72 MN s/m.
 SEED_105 = {"speed_rpm": 105.0, "unsprung_mass_kg": 49e3, "sprung_mass_kg": 17e3,
             "sprung_stiffness_n_per_m": 42.4e6, "sprung_damping_n_s_per_m": 0.72e6}
 
 DEFAULTS = dict(speeds_rpm=list(range(65, 131, 5)), formation_stiffness_n_per_m=134.4e6,
-                margin_per_s=0.1, n_trials=60, n_ladder=12, mass_ratio_bounds=[1e-4, 1.0],
-                seed=0)
-QUICK = dict(speeds_rpm=[65, 85, 105, 125], n_trials=30, n_ladder=4)
+                margin_per_s=0.1, n_trials=60, mass_ratio_bounds=[1e-4, 1.0], seed=0)
+QUICK = dict(speeds_rpm=[65, 85, 105, 125], n_trials=30)
 
 COLUMNS = ["speed_rpm", "sprung_mass_kg", "sprung_stiffness_n_per_m", "sprung_damping_n_s_per_m",
            "unsprung_mass_kg", "verified", "sprung_abscissa_per_s", "sprung_failing_metric",
            "verified_sprung_mass_kg", "verified_sprung_stiffness_n_per_m",
            "verified_sprung_damping_n_s_per_m", "n_sprung_simulated", "unsprung_onset_mass_kg",
-           "unsprung_verified", "unsprung_failing_metric", "unsprung_to_sprung_ratio"]
-LADDER_STEP = 1.25
+           "unsprung_verified", "unsprung_failing_metric", "unsprung_to_sprung_ratio",
+           "basin_margin_depth_fraction", "basin_margin_velocity_m_per_s",
+           "verified_sprung_mass_bracket_low_kg", "verified_sprung_abscissa_per_s",
+           "basin_margin_capped"]
 
 
 def _first_failure(verdict) -> str:
@@ -65,29 +71,15 @@ def _first_failure(verdict) -> str:
     return f"{c.name.split(' @')[0]} [{c.scenario}] = {c.value:.3g} (limit {c.limit:.3g})"
 
 
-def ladder(bha, lightest: PPMD, n_masses: int, max_ratio: float) -> list[PPMD]:
-    """Heavier alternatives to the lightest linear design: mass ratios x1.25 per step, each with
-    a small grid of tunings around the lightest one's (natural frequency x1-1.3, damping ratio
-    x1-3), since the tuning that best survives a large bit-bounce cycle is not the linear one."""
-    r = ppmd._ratios(bha, lightest)
-    out = []
-    for i in range(n_masses):
-        mu = min(r["mass_ratio"] * LADDER_STEP ** i, max_ratio)
-        for fw in (1.0, 1.1, 1.2, 1.3):
-            for fz in (1.0, 1.5, 2.0, 3.0):
-                if i == 0 and fw == fz == 1.0:
-                    continue
-                out.append(ppmd.ppmd_from_ratios(bha, mu, fw * r["natural_frequency_rad_s"],
-                                                 fz * r["damping_ratio"]))
-        if mu >= max_ratio:
-            break
-    return out
-
-
 def curve_point(drilling: Drilling, speed_rpm: float, k_c: float, margin: float, *,
-                n_trials: int, n_ladder: int, mass_ratio_bounds, seed: int,
-                thresholds: VibrationThresholds) -> dict:
-    """One row of curve.csv: the sprung and unsprung minimum masses at one speed, verified."""
+                n_trials: int, mass_ratio_bounds, seed: int,
+                verification: VerificationSpec | None = None) -> dict:
+    """One row of curve.csv: the sprung and unsprung minimum masses at one speed, verified.
+
+    ``sprung_*``: the linear minimum and its verdict; ``verified_sprung_*``: the lightest PPMD
+    that passes the disturbance set, searched with the simulation in the loop (module
+    docstring), with its basin margins."""
+    verification = verification or VerificationSpec()
     bha, bit = drilling.bha, drilling.pdc
     w = rpm_to_rad_s(speed_rpm)
     point = [(w, k_c)]
@@ -95,16 +87,22 @@ def curve_point(drilling: Drilling, speed_rpm: float, k_c: float, margin: float,
                          n_trials=n_trials, n_verify=1, mass_ratio=tuple(mass_ratio_bounds))
     best = ppmd.search_ppmd(spec, drilling, storage=None, in_memory=True, seed=seed,
                             progress=False).candidates[0]
-    cands = [best.ppmd]
-    if best.ppmd is not None:
-        alt = ladder(bha, best.ppmd, n_ladder, float(mass_ratio_bounds[1]))
-        a = ppmd.abscissa_table(bha, bit, alt, point)[:, 0]
-        cands += sorted((d for d, ai in zip(alt, a) if ai <= -margin), key=lambda d: d.mass)
-    verdicts = verify_candidates(bha, bit, cands, point, thresholds,
-                                 names=[f"candidate {i}" for i in range(len(cands))])
-    v0 = verdicts[0]
-    passed = [c for c, v in zip(cands, verdicts) if v.passed]
-    ok = passed[0] if passed else None
+    (v0,) = verify_by_simulation(bha, bit, [best.ppmd], point, verification,
+                                 names=["linear minimum"])
+    if best.ppmd is None or v0.passed:
+        ok, a_ok, n_sim, low = best.ppmd, best.worst_abscissa, 1, math.nan
+    else:
+        r = ppmd.ratios(bha, best.ppmd)
+        found = lightest_verified_ppmd(
+            bha, bit, (w, k_c), verification, margin=margin, start_mass_ratio=r["mass_ratio"],
+            start_tuning=(r["natural_frequency_rad_per_s"], r["damping_ratio"]),
+            max_mass_ratio=float(mass_ratio_bounds[1]),
+            natural_frequency_bounds=spec.natural_frequency,
+            damping_ratio_bounds=spec.damping_ratio)
+        ok, a_ok, low = found.design, found.abscissa, found.mass_bracket_kg[0]
+        n_sim = 1 + found.n_simulated
+    passed = ok is not None or best.ppmd is None
+    bm = basin_margins(bha, bit, [ok], (w, k_c), verification) if passed else None
     added = ppmd.unsprung_added_mass(bha, bit, w, k_c, margin)
     row = {"speed_rpm": speed_rpm,
            "sprung_mass_kg": 0.0 if best.ppmd is None else best.ppmd.mass,
@@ -118,12 +116,18 @@ def curve_point(drilling: Drilling, speed_rpm: float, k_c: float, margin: float,
                ok.stiffness if ok else 0.0),
            "verified_sprung_damping_n_s_per_m": math.nan if not passed else (
                ok.damping if ok else 0.0),
-           "n_sprung_simulated": len(cands),
+           "n_sprung_simulated": n_sim,
            "unsprung_onset_mass_kg": max(0.0, ppmd.unsprung_onset_mass(k_c, w, bit.n_blades)
-                                         - bha.mass)}
+                                         - bha.mass),
+           "basin_margin_depth_fraction": float(bm.depth_fraction[0]) if bm else math.nan,
+           "basin_margin_velocity_m_per_s": float(bm.velocity_m_per_s[0]) if bm else math.nan,
+           "verified_sprung_mass_bracket_low_kg": low,
+           "verified_sprung_abscissa_per_s": a_ok if passed else math.nan,
+           # True: it returned even from the largest probed step / kick (the margin is more)
+           "basin_margin_capped": bool(bm and (bm.depth_capped[0] or bm.velocity_capped[0]))}
     if math.isfinite(added):
-        (vu,) = verify_candidates(bha, bit, [None], point, thresholds, unsprung_mass=added,
-                                  names=["unsprung"])
+        (vu,) = verify_by_simulation(bha, bit, [None], point, verification, unsprung_mass=added,
+                                     names=["unsprung"])
         row["unsprung_verified"] = vu.passed
         row["unsprung_failing_metric"] = _first_failure(vu)
     else:
@@ -134,29 +138,39 @@ def curve_point(drilling: Drilling, speed_rpm: float, k_c: float, margin: float,
 
 
 def seed_comparison(drilling: Drilling, k_c: float, margin: float, row: dict,
-                    thresholds: VibrationThresholds) -> list[dict]:
-    """The seed's 105 rpm design beside dfwopt's (abscissa by the same linear model)."""
+                    verification: VerificationSpec | None = None) -> list[dict]:
+    """The seed's 105 rpm design beside dfwopt's (abscissa by the same linear model; verdicts
+    by the same disturbance set; basin margins of both)."""
+    verification = verification or VerificationSpec()
     bha, bit = drilling.bha, drilling.pdc
     w = rpm_to_rad_s(SEED_105["speed_rpm"])
     seed_ppmd = PPMD(mass=SEED_105["sprung_mass_kg"],
                      stiffness=SEED_105["sprung_stiffness_n_per_m"],
                      damping=SEED_105["sprung_damping_n_s_per_m"])
     a_seed = ppmd.abscissa_table(bha, bit, [seed_ppmd], [(w, k_c)])[0, 0]
-    (v_seed,) = verify_candidates(bha, bit, [seed_ppmd], [(w, k_c)], thresholds,
-                                  names=["seed_17t"])
+    (v_seed,) = verify_by_simulation(bha, bit, [seed_ppmd], [(w, k_c)], verification,
+                                     names=["seed_17t"])
     a_unsprung = ppmd.no_ppmd_abscissa(bha, bit, [(w, k_c)],
                                        unsprung_mass=SEED_105["unsprung_mass_kg"])[0]
+    bm = basin_margins(bha, bit, [seed_ppmd], (w, k_c), verification)
     return [
         {"quantity": "sprung_mass_kg", "seed": SEED_105["sprung_mass_kg"],
-         "dfwopt": row["sprung_mass_kg"], "note": f"margin {margin:g} 1/s"},
+         "dfwopt": row["sprung_mass_kg"], "note": f"linear minimum, margin {margin:g} 1/s"},
         {"quantity": "verified_sprung_mass_kg", "seed": SEED_105["sprung_mass_kg"],
-         "dfwopt": row["verified_sprung_mass_kg"], "note": "lightest of the ladder that passed"},
+         "dfwopt": row["verified_sprung_mass_kg"],
+         "note": "lightest that passes the disturbance set (simulation in the loop)"},
         {"quantity": "verified_sprung_stiffness_n_per_m",
          "seed": SEED_105["sprung_stiffness_n_per_m"],
          "dfwopt": row["verified_sprung_stiffness_n_per_m"], "note": ""},
         {"quantity": "verified_sprung_damping_n_s_per_m",
          "seed": SEED_105["sprung_damping_n_s_per_m"],
          "dfwopt": row["verified_sprung_damping_n_s_per_m"], "note": ""},
+        {"quantity": "basin_margin_depth_fraction", "seed": float(bm.depth_fraction[0]),
+         "dfwopt": row["basin_margin_depth_fraction"],
+         "note": "largest depth-of-cut step (either sign) it returns from"},
+        {"quantity": "basin_margin_velocity_m_per_s", "seed": float(bm.velocity_m_per_s[0]),
+         "dfwopt": row["basin_margin_velocity_m_per_s"],
+         "note": "largest velocity kick (either sign) it returns from"},
         {"quantity": "sprung_stiffness_n_per_m", "seed": SEED_105["sprung_stiffness_n_per_m"],
          "dfwopt": row["sprung_stiffness_n_per_m"], "note": ""},
         {"quantity": "sprung_damping_n_s_per_m", "seed": SEED_105["sprung_damping_n_s_per_m"],
@@ -175,17 +189,13 @@ def seed_comparison(drilling: Drilling, k_c: float, margin: float, row: dict,
 
 
 def _write_csv(path: Path, rows: list[dict], columns: list[str]) -> None:
-    with path.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=columns)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: r[k] for k in columns})
+    atomic_write(path, csv_text(columns, [[r[k] for k in columns] for r in rows]))
 
 
 def _plot(path: Path, rows: list[dict]) -> None:
     s = np.array([r["speed_rpm"] for r in rows])
     t = lambda k: np.array([r[k] for r in rows], float) / 1e3   # noqa: E731
-    fig, ax = plt.subplots(figsize=(7, 4.2))
+    fig, ax = subplots(figsize=(7, 4.2))
     ax.plot(s, t("unsprung_mass_kg"), "s-", color="tab:red", label="unsprung (added collar)")
     ax.plot(s, t("unsprung_onset_mass_kg"), ":", color="tab:red", label="unsprung, closed form")
     ax.plot(s, t("sprung_mass_kg"), "o-", color="tab:blue", label="sprung (PPMD), linear minimum")
@@ -195,16 +205,27 @@ def _plot(path: Path, rows: list[dict]) -> None:
     ax.plot(s[ok], t("sprung_mass_kg")[ok], "o", mfc="none", mec="k", ms=10, label="verified")
     ax.plot([SEED_105["speed_rpm"]] * 2, [SEED_105["unsprung_mass_kg"] / 1e3,
                                           SEED_105["sprung_mass_kg"] / 1e3], "k*", ms=11,
-            label="seed at 105 rpm (49 t / 17 t)")
+            label=f"seed at {SEED_105['speed_rpm']:g} rpm ({SEED_105['unsprung_mass_kg'] / 1e3:g} t"
+                  f" / {SEED_105['sprung_mass_kg'] / 1e3:g} t)")
     ax.set_xlabel("top-drive speed [rpm]")
     ax.set_ylabel("added mass [t]")
     ax.set_yscale("log")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title("Minimum added mass to suppress bit-bounce (seed Fig 5.1)")
+    bm = np.array([r["basin_margin_depth_fraction"] for r in rows], float)
+    if np.isfinite(bm).any():
+        ax2 = ax.twinx()
+        ax2.plot(s, 100 * bm, "d:", color="tab:purple", ms=4)
+        ax2.set_ylabel("basin margin of the lightest verified:\ndepth-of-cut step [%]",
+                       color="tab:purple", fontsize=8)
+        ax2.set_ylim(bottom=0)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120, tight=False)
+
+
+def _finite(x):
+    return float(x) if math.isfinite(x) else None
 
 
 def _fmt(x) -> str:
@@ -216,20 +237,20 @@ def _fmt(x) -> str:
 
 
 def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
-    p = {**DEFAULTS, **params, **(QUICK if quick else {})}
+    p = study_params(params, DEFAULTS, QUICK, quick=quick, source="min_mass_curve")
     drilling = Drilling()
     k_c = float(p["formation_stiffness_n_per_m"])
-    thresholds = VibrationThresholds()
+    verification = VerificationSpec()
     rows = [curve_point(drilling, float(s), k_c, float(p["margin_per_s"]),
-                        n_trials=int(p["n_trials"]), n_ladder=int(p["n_ladder"]),
-                        mass_ratio_bounds=p["mass_ratio_bounds"], seed=int(p["seed"]),
-                        thresholds=thresholds) for s in p["speeds_rpm"]]
+                        n_trials=int(p["n_trials"]), mass_ratio_bounds=p["mass_ratio_bounds"],
+                        seed=int(p["seed"]), verification=verification)
+            for s in p["speeds_rpm"]]
     _write_csv(out_dir / "curve.csv", rows, COLUMNS)
     ref = min(rows, key=lambda r: abs(r["speed_rpm"] - SEED_105["speed_rpm"]))
-    seed_rows = seed_comparison(drilling, k_c, float(p["margin_per_s"]), ref, thresholds)
+    seed_rows = seed_comparison(drilling, k_c, float(p["margin_per_s"]), ref, verification)
     _write_csv(out_dir / "seed.csv", seed_rows, ["quantity", "seed", "dfwopt", "note"])
     _plot(out_dir / "min_mass_curve.png", rows)
-    onset = ppmd.linear.onset_speed_rpm(k_c, drilling.bha.mass, drilling.pdc.n_blades)
+    onset = onset_speed_rpm(k_c, drilling.bha.mass, drilling.pdc.n_blades)
     lines = [
         "# Minimum sprung and unsprung mass vs top-drive speed (seed Fig 5.1)", "",
         f"PDC bit, k_c = {k_c / 1e6:.4g} MN/m, BHA {drilling.bha.mass / 1e3:.4g} t; required "
@@ -237,26 +258,36 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
         f"rpm* = {onset:.4g} rpm (closed form).", "",
         "![curve](min_mass_curve.png)", "",
         "| speed [rpm] | sprung [kg] | k_f [MN/m] | c_f [kN s/m] | verified | lightest verified "
-        "sprung [kg] | unsprung [kg] | unsprung verified | unsprung/sprung |",
-        "|---|---|---|---|---|---|---|---|---|"]
+        "sprung [kg] | its basin margin: depth step [%] / kick [mm/s] | unsprung [kg] | "
+        "unsprung verified | unsprung/sprung |",
+        "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['speed_rpm']:g} | {r['sprung_mass_kg']:.0f} | "
                      f"{r['sprung_stiffness_n_per_m'] / 1e6:.4g} | "
                      f"{r['sprung_damping_n_s_per_m'] / 1e3:.4g} | {_fmt(r['verified'])} | "
-                     f"{_fmt(r['verified_sprung_mass_kg'])} | {r['unsprung_mass_kg']:.0f} | "
+                     f"{_fmt(r['verified_sprung_mass_kg'])} | "
+                     f"{'>= ' if r['basin_margin_capped'] else ''}"
+                     f"{_fmt(100 * r['basin_margin_depth_fraction'])} / "
+                     f"{_fmt(1e3 * r['basin_margin_velocity_m_per_s'])} | "
+                     f"{r['unsprung_mass_kg']:.0f} | "
                      f"{_fmt(r['unsprung_verified'])} | {_fmt(r['unsprung_to_sprung_ratio'])} |")
     lines += ["", "## Beside the seed (105 rpm)", "", "| quantity | seed | dfwopt | note |",
               "|---|---|---|---|"]
     lines += [f"| {r['quantity']} | {_fmt(r['seed'])} | {_fmt(r['dfwopt'])} | {r['note']} |"
               for r in seed_rows]
     fails = {r["sprung_failing_metric"] for r in rows if r["sprung_failing_metric"]}
+    n_failed = sum(not r["verified"] and r["sprung_abscissa_per_s"] <= -float(p["margin_per_s"])
+                   for r in rows)
     lines += ["", "Failing metrics of the linear-minimum sprung designs: "
               + ("; ".join(sorted(fails)) if fails else "none") + ".", "",
               "The seed's numbers came from a coarse search by numerical integration (SPEC.md "
-              "sec 4); dfwopt's sprung minimum is that of the linear delay model, which a "
-              "linearly stable design can meet while a start-up still ends in a bit-bounce "
-              "cycle: the simulation decides (`verified`, `verified_sprung_mass_kg`)."]
-    (out_dir / "report.md").write_text("\n".join(lines) + "\n")
+              "sec 4); dfwopt's sprung minimum is that of the linear delay model, and the "
+              "simulation decides (`verified`, `verified_sprung_mass_kg`): "
+              + (f"{n_failed} of {len(rows)} linear-minimum designs meet the margin but fail "
+                 "the simulation (failing metrics above)." if n_failed else
+                 f"{sum(r['verified'] for r in rows)} of {len(rows)} linear-minimum designs "
+                 "pass it.")]
+    atomic_write(out_dir / "report.md", "\n".join(lines) + "\n")
     r105 = ref
     return {"n_speeds": len(rows), "margin_per_s": float(p["margin_per_s"]),
             "onset_speed_rpm": float(onset),
@@ -264,6 +295,11 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
             "verified_sprung_mass_105_rpm_kg": (r105["verified_sprung_mass_kg"] if math.isfinite(
                 r105["verified_sprung_mass_kg"]) else None),
             "unsprung_mass_105_rpm_kg": r105["unsprung_mass_kg"],
+            "basin_margin_depth_fraction_105_rpm": _finite(r105["basin_margin_depth_fraction"]),
+            "basin_margin_velocity_105_rpm_m_per_s": _finite(
+                r105["basin_margin_velocity_m_per_s"]),
+            "seed_basin_margin_depth_fraction_105_rpm": _finite(next(
+                r["seed"] for r in seed_rows if r["quantity"] == "basin_margin_depth_fraction")),
             "seed_sprung_mass_105_rpm_kg": SEED_105["sprung_mass_kg"],
             "seed_unsprung_mass_105_rpm_kg": SEED_105["unsprung_mass_kg"],
             "n_verified": sum(r["verified"] for r in rows),
