@@ -10,7 +10,6 @@ BHA motion (5 mm whirl at 180 rpm, 1 mm axial). Prints the figures and the ratio
 from __future__ import annotations
 
 import argparse
-import os
 import time
 
 import numpy as np
@@ -18,6 +17,8 @@ from scipy.integrate import solve_ivp
 
 from dfwopt.amb.levitation import harmonic_bha_motion, initial_state, simulate
 from dfwopt.amb.loop import axis_params, closed_loop
+
+from _machine import machine
 from dfwopt.amb.rotor import FlywheelRotor
 from dfwopt.amb.spec import AMBSpec
 
@@ -74,10 +75,11 @@ def main():
     wall = time.perf_counter() - t0
     short = simulate(rotor, rp, apx, spec.spin_speed, motion, duration=args.baseline_seconds,
                      **kw)
-    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    print(machine())
     print(f"dfwopt.amb simulate: {args.seconds:g} s simulated in {wall:.3f} s wall "
           f"({wall / args.seconds:.3f} s per simulated s; {run.meta['steps']} steps of "
-          f"{spec.time_step:g} s, {run.meta['n_states']} states); target <= 1 s per s")
+          f"{spec.time_step:g} s, {run.meta['n_states']} states); target <= 1 s per s "
+          f"{'met' if wall <= args.seconds else 'NOT met'}")
     for method in ("RK45", "BDF"):
         bw, n, peak = baseline(spec, rotor, motion, args.baseline_seconds, method)
         per = bw / args.baseline_seconds

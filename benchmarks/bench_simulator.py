@@ -5,7 +5,7 @@ Prints simulated seconds per wall-clock second for a batch of 256 PDC + universa
 integrated one at a time by the same step code as a plain per-step Python loop (the kernel
 run with numba's JIT disabled, in a subprocess), and the ratio of the two rates.
 
-    /work/venv/bin/python benchmarks/bench_simulator.py [--runs 256] [--t-end 20]
+    python benchmarks/bench_simulator.py [--runs 256] [--t-end 20]
 """
 from __future__ import annotations
 
@@ -20,6 +20,8 @@ import numpy as np
 
 from dfwopt.drillstring.params import BHA, PPMD, PDCBit, rpm_to_rad_s
 from dfwopt.drillstring.sim import simulate
+
+from _machine import machine
 
 
 def _batch(n_runs: int, t_end: float, record: bool = False):
@@ -62,14 +64,12 @@ def main(argv=None):
                          env=env, capture_output=True, text=True, check=True)
     py_wall = json.loads(out.stdout.strip().splitlines()[-1])["wall_s"]
     py_rate = a.python_runs * a.t_end / py_wall
-    load = os.getloadavg()[0]
     print(f"batch: {a.runs} runs x {a.t_end:g} s (dt {res.dt * 1e3:g} ms) in {wall:.2f} s "
           f"-> {rate:,.0f} simulated s per wall s ({int(res.diverged.sum())} diverged; "
           f"CPU time {cpu:.2f} s -> {a.runs * a.t_end / cpu:,.0f} simulated s per CPU s)")
     print(f"plain Python per-step loop: {a.python_runs} runs x {a.t_end:g} s in {py_wall:.1f} s "
           f"-> {py_rate:,.1f} simulated s per wall s")
-    print(f"ratio batch / Python loop: {rate / py_rate:,.0f}   (1-min load average {load:.2f}, "
-          f"{os.cpu_count()} cores)")
+    print(f"ratio batch / Python loop: {rate / py_rate:,.0f}   ({machine()})")
 
 
 if __name__ == "__main__":

@@ -7,12 +7,11 @@
 Then (c) classification check of (b) against the full Newton-refined computation
 (dfwopt.dde.spectral_abscissa_batch) on 2,000 random grid points.
 
-Run: /work/venv/bin/python benchmarks/bench_stability_chart.py [--baseline-points 400]
+Run: python benchmarks/bench_stability_chart.py [--baseline-points 400]
 """
 from __future__ import annotations
 
 import argparse
-import os
 import time
 
 import numpy as np
@@ -21,6 +20,8 @@ from dfwopt import dde
 from dfwopt.drillstring.linear import delay_models
 from dfwopt.drillstring.params import BHA, PDCBit, ppmd_physical, rpm_to_rad_s
 from dfwopt.studies.stability_chart import chart, check_sample
+
+from _machine import machine
 
 
 def baseline(n_points: int, seed: int = 0) -> float:
@@ -45,7 +46,7 @@ def main():
     ap.add_argument("--baseline-points", type=int, default=400)
     ap.add_argument("--check-points", type=int, default=2000)
     args = ap.parse_args()
-    print(f"load average: {os.getloadavg()[0]:.2f} (2 cores, shared)")
+    print(machine())
     rate_a = baseline(args.baseline_points)
     print(f"(a) per-point numpy.linalg.eigvals of A_N, N=20 (84x84): {rate_a:,.0f} points/s")
     speeds = np.linspace(40, 200, 601)
@@ -65,7 +66,7 @@ def main():
           f"({time.perf_counter() - t0:.1f} s): {chk['disagreements']} disagreement(s), "
           f"{chk['near_boundary']} within 1e-6 1/s of zero, "
           f"{int((~ch.consistent).sum())} inconsistent column(s)")
-    print(f"load average: {os.getloadavg()[0]:.2f}")
+    print(machine())
 
 
 if __name__ == "__main__":

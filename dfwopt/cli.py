@@ -81,10 +81,12 @@ def _print_summary(result, out: Path) -> None:
     print(f"dfwopt: {result.problem.name}: {result.status} (exit {result.exit_code}) "
           f"in {result.seconds:.1f} s")
     if "sizing" in result.stages:
+        from .drillstring.params import rad_s_to_rpm
+        from .units import FT, IN
         f = result.stages["sizing"].result.flywheel
-        print(f"  flywheel  {2 * f.outer_radius / 0.0254:.3f}/{2 * f.inner_radius / 0.0254:.3f} in"
-              f" x {f.length / 0.3048:.2f} ft, {f.mass:.1f} kg, {f.energy / 3.6e6:.3f} kWh at "
-              f"{f.max_speed * 30 / 3.141592653589793:,.0f} rpm")
+        print(f"  flywheel  {2 * f.outer_radius / IN:.3f}/{2 * f.inner_radius / IN:.3f} in"
+              f" x {f.length / FT:.2f} ft, {f.mass:.1f} kg, {f.energy / 3.6e6:.3f} kWh at "
+              f"{rad_s_to_rpm(f.max_speed):,.0f} rpm")
     for name, st in result.stages.items():
         summary = getattr(st.result, "summary", None)
         if name != "sizing" and callable(summary):
@@ -97,9 +99,11 @@ def _print_summary(result, out: Path) -> None:
 
 def _cmd_study(a) -> int:
     from .recording import write_json
-    from .studies import definitions, load, run_study
+    from .studies import check_study, definitions, load, run_study
     names = list(definitions()) if a.all else [a.name]
     defs = [load(n) for n in names]             # bad names fail (exit 2) before any work
+    for d in defs:                              # and so do unknown parameters
+        check_study(d)
     base = a.out or Path("dfwopt-out") / "studies"
     failed = []
     for d in defs:

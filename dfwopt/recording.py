@@ -3,6 +3,11 @@
 Every file is written to a temporary name in the target directory and renamed into place
 (``os.replace`` is atomic on POSIX), so an interrupted run never leaves a truncated
 ``result.json``. Progress and logs go to stderr only, so ``--json`` keeps stdout clean.
+
+Figures are drawn on :func:`figure` / :func:`subplots`: plain ``matplotlib.figure.Figure``
+objects rendered by the Agg canvas when saved, never registered with ``pyplot``. So drawing a
+report figure needs no display, and neither importing dfwopt nor drawing changes the matplotlib
+backend of the program that uses it (a notebook keeps its own).
 """
 from __future__ import annotations
 
@@ -16,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_write", "write_json", "jsonable", "csv_text", "save_figure", "Log"]
+__all__ = ["atomic_write", "write_json", "jsonable", "csv_text", "figure", "subplots",
+           "save_figure", "Log"]
 
 
 def atomic_write(path: Path, data: str | bytes) -> Path:
@@ -78,14 +84,28 @@ def csv_text(header, rows) -> str:
     return buf.getvalue()
 
 
-def save_figure(fig, path: Path, dpi: int = 110) -> Path:
-    """Write a matplotlib figure as PNG atomically (tight layout) and close it."""
-    import io
+def figure(**kwargs):
+    """A new ``matplotlib.figure.Figure`` (``figsize=...`` etc.) outside ``pyplot``: no backend
+    is chosen or changed; :func:`save_figure` renders it with Agg."""
+    from matplotlib.figure import Figure
+    return Figure(**kwargs)
 
-    import matplotlib.pyplot as plt
+
+def subplots(nrows: int = 1, ncols: int = 1, *, figsize=None, **kwargs):
+    """``(fig, axes)`` like ``pyplot.subplots`` (``sharex``, ``squeeze``, ... pass through), on a
+    :func:`figure`."""
+    fig = figure(figsize=figsize)
+    return fig, fig.subplots(nrows, ncols, **kwargs)
+
+
+def save_figure(fig, path: Path, dpi: int = 110, tight: bool = True) -> Path:
+    """Write a matplotlib figure as PNG atomically (``bbox_inches="tight"`` unless ``tight`` is
+    False) and release it."""
+    import io
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
+    fig.savefig(buf, format="png", dpi=dpi, **({"bbox_inches": "tight"} if tight else {}))
+    if "matplotlib.pyplot" in sys.modules:     # a pyplot figure: unregister it (no-op otherwise)
+        sys.modules["matplotlib.pyplot"].close(fig)
     return atomic_write(Path(path), buf.getvalue())
 
 

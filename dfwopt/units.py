@@ -12,7 +12,11 @@ from functools import lru_cache
 
 import pint
 
-__all__ = ["to_si", "UnitError", "registry"]
+__all__ = ["to_si", "UnitError", "registry", "IN", "FT"]
+
+#: One inch and one foot [m], for printing lengths in the units of the seed's tables.
+IN = 0.0254
+FT = 0.3048
 
 
 class UnitError(ValueError):

@@ -116,7 +116,7 @@ def test_onset_functions_and_studies_reject_bad_input(tmp_path):
     with pytest.raises(ValueError, match="lo_rpm"):
         simulated_onset_rpm(BHA0, PDC, [80e6], 120.0, 100.0)
     for study in (chebyshev_vs_simulation, universal_ppmd):
-        with pytest.raises(ValueError, match="params: unknown keys"):
+        with pytest.raises(ValueError, match="params.no_such_key: unknown key"):
             study.run(tmp_path, {"no_such_key": 1})
     with pytest.raises(ValueError, match="bracket"):
         chebyshev_vs_simulation.run(tmp_path, {"bracket": [1.1, 1.4]})
@@ -241,3 +241,130 @@ def test_universal_ppmd_study_tables(quick_run):
                                             "stiffness_sweep_bare", "stiffness_sweep_sprung",
                                             "stiffness_sweep_unsprung"}
     assert summary["pdc_table_points"] == 27
+
+
+# ---------------------------------------------------------------- parameters (issue 10 item 7)
+def _module(name):
+    import importlib
+    return importlib.import_module(f"dfwopt.studies.{load(name).module}")
+
+
+@pytest.mark.parametrize("name", sorted(definitions()))
+def test_every_study_rejects_an_unknown_parameter_with_a_did_you_mean(name, tmp_path):
+    from dfwopt.errors import ProblemError
+    mod = _module(name)
+    key = sorted(mod.DEFAULTS)[0]
+    with pytest.raises(ProblemError, match=rf"params\.{key}x: unknown key \(did you mean "
+                                           rf"'{key}'\?\)") as exc:
+        mod.run(tmp_path, {key + "x": 1}, quick=True)
+    assert exc.value.exit_code == 2
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("name", sorted(definitions()))
+def test_shipped_study_files_use_only_known_parameters(name):
+    from dfwopt.studies import check_study
+    d = load(name)
+    mod = check_study(d)
+    assert set(d.params) <= set(mod.DEFAULTS) and set(d.quick) <= set(mod.DEFAULTS)
+    assert set(getattr(mod, "QUICK", {})) <= set(mod.DEFAULTS)
+
+
+def test_unknown_key_in_a_study_file_exits_2_and_writes_nothing(run_cli, tmp_path):
+    f = tmp_path / "mine.toml"
+    f.write_text('[study]\nmodule = "eigenvalue_plot"\n[params]\nspeed_rmp = 90.0\n')
+    out = tmp_path / "out"
+    r = run_cli("study", f, "--out", out)
+    assert r.returncode == 2, r.stderr
+    assert "params.speed_rmp: unknown key (did you mean 'speed_rpm'?)" in r.stderr
+    assert "Traceback" not in r.stderr and not out.exists()
+    f.write_text('[study]\nmodule = "eigenvalue_plot"\n[quik]\nn_roots = 4\n')
+    r = run_cli("study", f, "--out", out)
+    assert r.returncode == 2 and "quik: unknown key (did you mean 'quick'?)" in r.stderr
+
+
+def test_quick_never_overwrites_a_value_the_user_set():
+    from dfwopt.studies import StudyDef, study_params
+    defaults, quick = {"a": 1, "b": [1, 2, 3], "c": 0.5}, {"a": 10, "b": [1, 3]}
+    assert study_params({}, defaults, quick) == defaults
+    assert study_params({}, defaults, quick, quick=True) == {"a": 10, "b": [1, 3], "c": 0.5}
+    assert study_params({"b": [7]}, defaults, quick, quick=True) == {"a": 10, "b": [7], "c": 0.5}
+    # a study file's [quick] is laid over its [params]; without it --quick keeps [params]
+    d = StudyDef("s", None, "m", "t", params={"a": 2, "b": [5]}, quick={"a": 3})
+    assert d.run_params() == {"a": 2, "b": [5]} and d.run_params(True) == {"a": 3, "b": [5]}
+    assert StudyDef("s", None, "m", "t", params={"a": 2}).run_params(True) == {"a": 2}
+
+
+@pytest.mark.parametrize("name", sorted(definitions()))
+def test_every_quick_rule_is_data_a_user_value_overrides(name):
+    """A module's QUICK values, and the file's [quick], never beat a value given in params."""
+    from dfwopt.studies import study_params
+    mod = _module(name)
+    q = getattr(mod, "QUICK", {})
+    sentinel = {k: ("user", k) for k in q}
+    assert study_params(sentinel, mod.DEFAULTS, q, quick=True) == {**mod.DEFAULTS, **sentinel}
+
+
+@pytest.mark.parametrize("name, params, expect", [
+    ("eigenvalue_plot", {"mass_ratio_step": 0.02}, "searched in steps of 0.02"),
+    ("stability_chart", {"speed_rpm": [40.0, 200.0, 11], "check_points": 20}, "x 11 speeds"),
+    ("amb_gain_region", {"radial_gp": [0.2, 3.0, 5], "radial_gd": [0.0002, 0.008, 4]},
+     "G_p 0.2..3 (5), G_d 0.0002..0.008 s (4)"),
+])
+def test_quick_runs_with_the_users_values(name, params, expect, tmp_path):
+    _module(name).run(tmp_path, params, quick=True)
+    assert expect in (tmp_path / "report.md").read_text()
+
+
+@pytest.mark.parametrize("name", sorted(definitions()))
+def test_studies_write_their_files_only_through_the_atomic_writers(name):
+    """No study module writes a file itself (open, write_text, savefig): report.md, CSVs and
+    figures go through dfwopt.recording (atomic_write, save_figure)."""
+    import ast
+    import inspect
+    tree = ast.parse(inspect.getsource(_module(name)))
+    bad = [f"line {n.lineno}: {ast.unparse(n.func)}" for n in ast.walk(tree)
+           if isinstance(n, ast.Call) and (
+               (isinstance(n.func, ast.Name) and n.func.id == "open")
+               or (isinstance(n.func, ast.Attribute)
+                   and n.func.attr in ("write_text", "write_bytes", "savefig")))]
+    assert not bad, bad
+
+
+# ---------------------------------------------------------------- fem_onset, fem_ppmd_response
+@pytest.mark.slow
+def test_fem_onset_quick_csv_and_chebyshev_matches_simulation(quick_run):
+    """fem_onset --quick: onset.csv has the issue's columns, every model x method x (k_c, W_0);
+    on both FEM models the Chebyshev (linear) onset is within 3 % of the simulated one."""
+    out, summary = quick_run("fem_onset")
+    json.dumps(summary, allow_nan=False)
+    rows = _rows(out / "onset.csv")
+    assert list(rows[0]) == ["formation_stiffness_n_per_m", "static_load_n", "model", "method",
+                             "onset_speed_rpm"]
+    n_k = len(summary["formation_stiffness_n_per_m"]) * len(summary["static_loads_n"])
+    for m in ("lumped", "fem_bha", "fem_drillstring"):
+        for meth in ("simulation", "chebyshev"):
+            v = [float(r["onset_speed_rpm"]) for r in rows
+                 if r["model"] == m and r["method"] == meth]
+            assert len(v) == n_k and all(40 < x < 400 for x in v), (m, meth, v)
+        sim = np.array(summary["onset_simulation_rpm"][m], float)
+        lin = np.array(summary["onset_chebyshev_rpm"][m], float)
+        assert np.all(np.abs(sim - lin) / lin < 0.03), (m, sim, lin)
+    assert summary["chebyshev_checks_passed"] == summary["chebyshev_checks"] > 0
+    assert "Seed: the percentage deviation" in (out / "report.md").read_text()
+
+
+def test_fem_ppmd_response_quick(quick_run):
+    """fem_ppmd_response --quick: histories of the five channels for the three models with and
+    without the PPMD; the FEM-drillstring bounce (linearly unstable at 105 rpm, 100 MN/m) is
+    suppressed by the PPMD (linearly stable with it)."""
+    out, summary = quick_run("fem_ppmd_response")
+    json.dumps(summary, allow_nan=False)
+    rows = _rows(out / "histories.csv")
+    assert {(r["model"], r["ppmd"]) for r in rows} == {
+        (m, p) for m in ("lumped", "fem_bha", "fem_drillstring") for p in ("yes", "no")}
+    amp = summary["axial_velocity_amplitude_mm_per_s"]
+    onset = summary["linear_onset_rpm"]
+    assert onset["fem_drillstring_none"] > 105.0 > onset["fem_drillstring_ppmd"]
+    assert amp["fem_drillstring_none"] > 2.0 and amp["fem_drillstring_ppmd"] < 1.0  # kick: 1 mm/s
+    assert amp["lumped_none"] > 5.0

@@ -10,7 +10,6 @@ Params: ``radial_gp``, ``radial_gd``, ``axial_gp``, ``axial_gd`` as ``[min, max,
 """
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -22,8 +21,17 @@ from ..amb.gains import subsystem_affine
 from ..amb.loop import AXIAL, RADIAL, equivalent_damping, equivalent_stiffness
 from ..amb.rotor import FlywheelRotor
 from ..amb.spec import AMBSpec
+from ..drillstring.params import rad_s_to_rpm, rpm_to_rad_s
+from ..recording import atomic_write, csv_text
+from . import study_params
 
 __all__ = ["run", "decay_map"]
+
+#: Gain grids ``[min, max, n]`` (G_d in s); ``spin_speed_rpm`` None: the AMB spec's.
+DEFAULTS = dict(spin_speed_rpm=None, radial_gp=[0.2, 3.0, 41], radial_gd=[0.0002, 0.008, 41],
+                axial_gp=[1.0, 12.0, 41], axial_gd=[0.0002, 0.006, 41])
+QUICK = dict(radial_gp=[0.2, 3.0, 11], radial_gd=[0.0002, 0.008, 11],
+             axial_gp=[1.0, 12.0, 11], axial_gd=[0.0002, 0.006, 11])
 
 
 def decay_map(spec: AMBSpec, rotor: FlywheelRotor, part, gp, gd) -> np.ndarray:
@@ -37,20 +45,21 @@ def decay_map(spec: AMBSpec, rotor: FlywheelRotor, part, gp, gd) -> np.ndarray:
 
 
 def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
+    p = study_params(params, DEFAULTS, QUICK, quick=quick, source="amb_gain_region")
     spec = AMBSpec()
-    if "spin_speed_rpm" in params:
-        spec = replace(spec, spin_speed=float(params["spin_speed_rpm"]) * math.pi / 30.0)
+    if p["spin_speed_rpm"] is not None:
+        spec = replace(spec, spin_speed=rpm_to_rad_s(float(p["spin_speed_rpm"])))
     rotor = FlywheelRotor.seed()
-    summary = {"spin_speed_rpm": spec.spin_speed * 30.0 / math.pi}
+    summary = {"spin_speed_rpm": rad_s_to_rpm(spec.spin_speed)}
+    notch = (f"the {spec.notch_omega / (2 * math.pi):.0f} Hz notch" if spec.radial.notch
+             else "no notch")
     lines = ["# Stabilising PD gains of the levitation loop (seed Figs 5.48, 5.49)", "",
              f"Seed rotor (Table 5.6), Table 5.7 electronics, spin "
              f"{summary['spin_speed_rpm']:.0f} rpm; the radial subsystem includes the "
-             "gyroscopic coupling and the 500 Hz notch. Decay rate = -max Re(eig).", ""]
-    for which, part, dflt in (("radial", RADIAL, ([0.2, 3.0, 41], [0.0002, 0.008, 41])),
-                              ("axial", AXIAL, ([1.0, 12.0, 41], [0.0002, 0.006, 41]))):
-        gpr = params.get(f"{which}_gp", dflt[0])
-        gdr = params.get(f"{which}_gd", dflt[1])
-        n_p, n_d = (int(gpr[2]), int(gdr[2])) if not quick else (11, 11)
+             f"gyroscopic coupling and {notch}. Decay rate = -max Re(eig).", ""]
+    for which, part in (("radial", RADIAL), ("axial", AXIAL)):
+        gpr, gdr = p[f"{which}_gp"], p[f"{which}_gd"]
+        n_p, n_d = int(gpr[2]), int(gdr[2])
         gp = np.linspace(gpr[0], gpr[1], n_p)
         gd = np.linspace(gdr[0], gdr[1], n_d)
         dec = decay_map(spec, rotor, part, gp, gd)
@@ -59,14 +68,11 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
                                  spec.sensor_gain, ax.position_stiffness)
         C = equivalent_damping(gd, ax.current_stiffness, spec.amplifier_overall_gain,
                                spec.sensor_gain)
-        with open(out_dir / f"gain_region_{which}.csv", "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(["gp", "gd_s", "stiffness_n_per_m", "damping_n_s_per_m",
-                        "decay_rate_per_s", "stable"])
-            for i in range(n_d):
-                for j in range(n_p):
-                    w.writerow([f"{gp[j]:.6g}", f"{gd[i]:.6g}", f"{K[j]:.6g}", f"{C[i]:.6g}",
-                                f"{dec[i, j]:.6g}", int(dec[i, j] > 0)])
+        atomic_write(out_dir / f"gain_region_{which}.csv", csv_text(
+            ["gp", "gd_s", "stiffness_n_per_m", "damping_n_s_per_m", "decay_rate_per_s",
+             "stable"],
+            [[f"{gp[j]:.6g}", f"{gd[i]:.6g}", f"{K[j]:.6g}", f"{C[i]:.6g}", f"{dec[i, j]:.6g}",
+              int(dec[i, j] > 0)] for i in range(n_d) for j in range(n_p)]))
         seed_pt = (ax.proportional_gain, ax.derivative_gain)
         gain_region_figure(gp, gd, dec, out_dir / f"gain_region_{which}.png",
                            title=f"{which}: stabilising (G_p, G_d)",
@@ -104,5 +110,5 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
                   f"- best decay rate on the grid {s['max_decay_rate_per_s']:.4g} 1/s",
                   f"- files: gain_region_{which}.csv, gain_region_{which}.png, "
                   f"stiffness_damping_{which}.png", ""]
-    (out_dir / "report.md").write_text("\n".join(lines))
+    atomic_write(out_dir / "report.md", "\n".join(lines))
     return summary

@@ -45,18 +45,14 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .. import dde  # noqa: E402
 from ..drillstring.linear import delay_models, onset_speed_rpm  # noqa: E402
 from ..drillstring.params import BHA, PPMD, PDCBit, rad_s_to_rpm, rpm_to_rad_s  # noqa: E402
 from ..drillstring.sim import simulate  # noqa: E402
-from ..recording import atomic_write, csv_text, save_figure  # noqa: E402
-from . import grid  # noqa: E402
+from ..recording import atomic_write, csv_text, save_figure, subplots  # noqa: E402
+from . import grid, study_params  # noqa: E402
 from ..report import Doc  # noqa: E402
 
 __all__ = ["LinearOnset", "linear_onset_rpm", "SimulatedOnset", "simulated_onset_rpm", "run",
@@ -85,6 +81,8 @@ DEFAULTS = dict(
     settle_s=2.0,
     perturbation_m_per_s=5e-4,
 )
+#: --quick: 5 stiffnesses, 1 rpm brackets.
+QUICK = dict(formation_stiffness_n_per_m=[20e6, 200e6, 5], tol_rpm=1.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -288,14 +286,8 @@ def _label(r):
 
 def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     """Run the study into ``out_dir`` (module docstring); returns a JSON-able summary."""
-    unknown = set(params) - set(DEFAULTS)
-    if unknown:
-        raise ValueError(f"params: unknown keys {sorted(unknown)}; known: {sorted(DEFAULTS)}")
-    p = {**DEFAULTS, **params}
-    spec = list(p["formation_stiffness_n_per_m"])
-    if quick and len(spec) == 3:       # smoke run: 5 stiffnesses, 1 rpm brackets
-        spec[2] = min(int(spec[2]), 5)
-    stiff = grid(spec, "formation_stiffness_n_per_m")
+    p = study_params(params, DEFAULTS, QUICK, quick=quick, source="chebyshev_vs_simulation")
+    stiff = grid(p["formation_stiffness_n_per_m"], "formation_stiffness_n_per_m")
     ratios = [float(r) for r in p["ppmd_mass_ratios"]]
     wn, zeta = float(p["ppmd_natural_frequency_rad_per_s"]), float(p["ppmd_damping_ratio"])
     f_lo, f_hi = (float(b) for b in p["bracket"])
@@ -305,8 +297,6 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     tol, per_round = float(p["tol_rpm"]), int(p["per_round"])
     t_end, settle = float(p["t_end_s"]), float(p["settle_s"])
     kick = float(p["perturbation_m_per_s"])
-    if quick:
-        tol = max(tol, 1.0)
     out_dir = Path(out_dir)
     bha, bit = BHA(), PDCBit()
     closed = onset_speed_rpm(stiff, bha.mass, bit.n_blades)
@@ -339,7 +329,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
          "deviation_state_delay_pct", "simulation_bracket_rpm"], rows))
 
     # ---- figure: Fig 5.11 (boundaries) and Fig 5.12 (deviation) ------------------------------
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10.5, 4.0))
+    fig, (ax1, ax2) = subplots(1, 2, figsize=(10.5, 4.0))
     km = stiff / 1e6
     for c, r in zip(("C0", "C1", "C2", "C3", "C4", "C5"), ratios):
         ax1.plot(km, lin[r].onset_rpm, "-", color=c, label=f"linear, seed's model, {_label(r)}")
@@ -397,9 +387,10 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
           f"stable when the half peak-to-peak collar axial velocity from {settle:g} s to the "
           f"end of a {t_end:g} s run stays below the kick ({kick * 1e3:g} mm/s) and does not "
           "grow (amplitude over the second half of that window <= over its first half), and "
-          "the run did not diverge. Below the onset at low k_c the simulator bursts (bounce, "
-          "stick, spin-up above the onset, quiet, slow-down, again, over 20-25 s), so a short "
-          "end window could miss it. The onset is found by batched bisection from "
+          "the run did not diverge. Below the onset at low k_c the simulator can burst "
+          "(bounce, stick, spin-up above the onset, quiet, slow-down, again), so a short end "
+          "window could miss it; the growth test catches a run that is still growing. The "
+          "onset is found by batched bisection from "
           f"[{f_lo:g}, {f_hi:g}] x the linear onset, {per_round} speeds per stiffness per round, "
           f"all {stiff.size} stiffnesses in one simulate call per round, to a bracket under "
           f"{tol:g} rpm (column simulation_bracket_rpm of onset.csv).")
@@ -414,32 +405,43 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     n_negative, n_finite = int((devs < 0).sum()), int(devs.size)
     shift = 100.0 * (lin[ratios[0]].onset_rpm - lin_sd[ratios[0]].onset_rpm) / \
         lin[ratios[0]].onset_rpm
+    max_sd, max_lin = max(v[0] for v in summ_sd.values()), max(v[0] for v in summ.values())
+    ok0 = np.isfinite(dev[ratios[0]])
+    d0, k0 = dev[ratios[0]][ok0], stiff[ok0]
+    shrinks = d0.size >= 2 and abs(d0[-1]) < abs(d0[0])
     doc.p("Differences from the seed. (1) The seed's 9 % is measured against its FEM "
-          "drillstring, which dfwopt does not have; here the reference is the linear model of "
-          "the same lumped BHA, so the deviation isolates what the linearisation neglects. "
+          "drillstring; here the reference is the linear model of the same lumped BHA as the "
+          "simulation, so the deviation isolates what the linearisation neglects. "
           + ("(2) As the seed reports, the lumped simulation under-predicts the onset "
              "relative to the Chebyshev (constant-delay) solver: the deviation is negative at "
              "every point. " if n_negative == n_finite else
              f"(2) The seed reports that the lumped simulation under-predicts the onset "
              f"relative to the Chebyshev solver; here the deviation is negative at "
              f"{n_negative} of {n_finite} points. ")
-          + "The simulated onset follows the linear model with the state-dependent delay "
-          f"(max |deviation| {max(v[0] for v in summ_sd.values()):.3f} %): the linearised "
+          + ("The simulated onset follows the linear model with the state-dependent delay more "
+             "closely" if max_sd < max_lin else "The linear model with the state-dependent "
+             "delay is not closer to the simulation")
+          + f" (max |deviation| {max_sd:.3f} % against {max_lin:.2f} %). The linearised "
           "delay couples the bit angle into the depth of cut with gain "
-          "kappa = n (W_0 - W_f)/(2 pi k_c), so its shift of the onset falls like 1/k_c "
-          f"({shift[0]:.2f} % at {stiff[0] / 1e6:g} MN/m, {shift[-1]:.2f} % at "
-          f"{stiff[-1] / 1e6:g} MN/m without PPMD). (3) The seed attributes the growth of "
-          "its deviation at "
+          "kappa = n (W_0 - W_f)/(2 pi k_c), and its shift of the onset "
+          + ("falls with k_c" if np.all(np.diff(shift) < 0) else "does not fall steadily with k_c")
+          + f" ({shift[0]:.2f} % at {stiff[0] / 1e6:g} MN/m, {shift[-1]:.2f} % at "
+          f"{stiff[-1] / 1e6:g} MN/m, {_label(ratios[0])}). (3) The seed attributes the growth "
+          "of its deviation at "
           "120-160 MN/m to W_f approaching W_0 (its Fig 5.13 lets W_f grow with k_c); in dfwopt "
           f"W_f = {wf / 1e3:.1f} kN at every k_c, so that mechanism is absent, and the deviation "
-          "shrinks with k_c instead.")
+          + (f"shrinks with k_c instead ({d0[0]:+.2f} % at {k0[0] / 1e6:g} MN/m, {d0[-1]:+.2f} % "
+             f"at {k0[-1] / 1e6:g} MN/m, {_label(ratios[0])})." if shrinks else
+             f"does not shrink with k_c here either ({_label(ratios[0])})."))
     w0_alt = 120e3
     bha_alt = replace(bha, static_load=w0_alt)
     sd_alt = linear_onset_rpm(stiff, bha_alt, bit, ratios[0], wn, zeta, state_delay=True)
     shift_alt = 100.0 * (lin[ratios[0]].onset_rpm - sd_alt.onset_rpm) / lin[ratios[0]].onset_rpm
+    grows = bool(np.all(shift_alt > shift))
     doc.p(f"The seed's Figs 5.14-5.15 raise W_0 to {w0_alt / 1e3:g} kN and report a smaller "
           "deviation. In this model the constant-delay onset does not depend on W_0 at all, "
-          "and the state-delay shift grows with W_0 - W_f: at "
+          "and the state-delay shift " + ("grows" if grows else "does not grow everywhere")
+          + " with W_0 - W_f: at "
           f"{w0_alt / 1e3:g} kN the linear state-delay model puts the onset {shift_alt[0]:.2f} % "
           f"({stiff[0] / 1e6:g} MN/m) to {shift_alt[-1]:.2f} % ({stiff[-1] / 1e6:g} MN/m) below "
           f"the constant-delay one, against {shift[0]:.2f} % to {shift[-1]:.2f} % at "
@@ -447,8 +449,9 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
           f"{bha.static_load / 1e3:g} kN only).")
     if 0.0 in lin:
         err = float(np.nanmax(np.abs(lin[0.0].onset_rpm - closed)))
-        doc.p(f"Without PPMD the linear onset equals the closed form rpm* = 60/(n pi) "
-              f"sqrt(2 k_c/m) to {err:.2e} rpm.")
+        doc.p(f"Without PPMD the linear onset {'equals' if err < 1e-6 else 'differs from'} the "
+              f"closed form rpm* = 60/(n pi) sqrt(2 k_c/m) {'to' if err < 1e-6 else 'by'} "
+              f"{err:.2e} rpm.")
     doc.p("Chebyshev check of every linear onset (both models): "
           + ("passed." if checks_ok else "FAILED (see the table)."))
     doc.figure(out_dir / "onset.png", "Left: onset speeds (error bars: final bisection "
@@ -465,8 +468,8 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     n_calls = sum(s.rounds + 1 for s in sim.values())
     doc.p(f"Run time: linear {t_lin:.2f} s (both models, with the Chebyshev checks); "
           f"simulation {t_sim:.1f} s for {n_runs} runs of {t_end:g} s in {n_calls} batched "
-          "simulate calls." + (" Quick mode (coarser stiffness grid and bracket)." if quick
-                               else ""))
+          "simulate calls." + (f" Quick mode ({stiff.size} stiffnesses, brackets under "
+                               f"{tol:g} rpm)." if quick else ""))
     atomic_write(out_dir / "report.md", doc.to_markdown())
     return {
         "formation_stiffness_n_per_m": [float(k) for k in stiff],

@@ -17,19 +17,26 @@ import io
 import math
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .. import dde  # noqa: E402
 from ..drillstring.linear import delay_models, pdc_model  # noqa: E402
 from ..drillstring.params import BHA, PPMD, PDCBit, ppmd_physical, rpm_to_rad_s  # noqa: E402
-from ..recording import atomic_write  # noqa: E402
+from ..recording import atomic_write, save_figure, subplots  # noqa: E402
 from ..report import Doc  # noqa: E402
+from . import study_params  # noqa: E402
 
 __all__ = ["run", "minimum_stabilising_ratio"]
+
+#: ``mass_ratio_step``: the step of the search for the least stabilising mass ratio.
+DEFAULTS = dict(formation_stiffness_n_per_m=67.2e6, speed_rpm=80.0, ppmd_mass_ratio=0.15,
+                ppmd_natural_frequency_rad_per_s=30.0, ppmd_damping_ratio=0.3, n_roots=12,
+                mass_ratio_step=0.01)
+QUICK = dict(mass_ratio_step=0.05)
+#: The seed's operating point of Figs 5.9, 5.10 (the defaults), where its sentences apply.
+SEED_POINT = {k: DEFAULTS[k] for k in ("formation_stiffness_n_per_m", "speed_rpm",
+                                       "ppmd_mass_ratio", "ppmd_natural_frequency_rad_per_s",
+                                       "ppmd_damping_ratio")}
 
 
 def minimum_stabilising_ratio(bha_mass, k_c, tau, natural_frequency, damping_ratio,
@@ -45,22 +52,27 @@ def minimum_stabilising_ratio(bha_mass, k_c, tau, natural_frequency, damping_rat
 
 
 def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
-    p = dict(params)
-    k_c = float(p.get("formation_stiffness_n_per_m", 67.2e6))
-    rpm = float(p.get("speed_rpm", 80.0))
-    ratio = float(p.get("ppmd_mass_ratio", 0.15))
-    wn = float(p.get("ppmd_natural_frequency_rad_per_s", 30.0))
-    zeta = float(p.get("ppmd_damping_ratio", 0.3))
-    n_roots = int(p.get("n_roots", 12))
+    p = study_params(params, DEFAULTS, QUICK, quick=quick, source="eigenvalue_plot")
+    k_c = float(p["formation_stiffness_n_per_m"])
+    rpm = float(p["speed_rpm"])
+    ratio = float(p["ppmd_mass_ratio"])
+    wn = float(p["ppmd_natural_frequency_rad_per_s"])
+    zeta = float(p["ppmd_damping_ratio"])
+    n_roots = int(p["n_roots"])
+    step = float(p["mass_ratio_step"])
+    if not 0 < step < 1:
+        raise ValueError(f"mass_ratio_step: must be in (0, 1), got {step}")
+    at_seed = all(math.isclose(float(p[k]), v) for k, v in SEED_POINT.items())
     bha = BHA()
     bit = PDCBit().with_stiffness(k_c)
     w = rpm_to_rad_s(rpm)
     ppmd = PPMD.from_ratios(bha.mass, ratio, wn, zeta)
+    fig_5_9, fig_5_10 = (" (seed Fig 5.9)", " (seed Fig 5.10)") if at_seed else ("", "")
     cases = [
-        ("no PPMD (seed Fig 5.9)", pdc_model(bha, bit, w, torsion=False),
-         "unstable; rightmost pair on the imaginary axis at 31 rad/s"),
-        (f"{ratio:.0%} PPMD (seed Fig 5.10)", pdc_model(bha, bit, w, ppmd=ppmd, torsion=False),
-         "stable; the pair migrated into the left half-plane"),
+        ("no PPMD" + fig_5_9, pdc_model(bha, bit, w, torsion=False),
+         "unstable; rightmost pair on the imaginary axis at 31 rad/s" if at_seed else "-"),
+        (f"{ratio:.0%} PPMD" + fig_5_10, pdc_model(bha, bit, w, ppmd=ppmd, torsion=False),
+         "stable; the pair migrated into the left half-plane" if at_seed else "-"),
         ("no PPMD, torsion + Stribeck + delay linearised",
          pdc_model(bha, bit, w, linearise_delay=True, stribeck=True), "-"),
         (f"{ratio:.0%} PPMD, torsion + Stribeck + delay linearised",
@@ -73,7 +85,6 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
                                                     r.N))
         results.append((name, model, seed, r, ev))
 
-    step = 0.05 if quick else 0.01
     ratios = np.arange(step, 1.0 + 1e-9, step)
     r_min, _ = minimum_stabilising_ratio(bha.mass, k_c, bit.delay(w), wn, zeta, ratios)
 
@@ -87,7 +98,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     wr.writerows(rows)
     atomic_write(out_dir / "roots.csv", buf.getvalue())
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), sharey=True)
+    fig, axes = subplots(1, 2, figsize=(10, 4.2), sharey=True)
     for ax, (name, model, _, r, ev) in zip(axes, results[:2]):
         ax.plot(r.values.real, r.values.imag, "o", mfc="none", color="C3", ms=8,
                 label="Newton-refined roots")
@@ -102,10 +113,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
         ax.legend(fontsize=7, loc="lower left")
     axes[0].set_ylabel("imaginary part [rad/s]")
     fig.tight_layout()
-    b = io.BytesIO()
-    fig.savefig(b, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write(out_dir / "eigenvalues.png", b.getvalue())
+    save_figure(fig, out_dir / "eigenvalues.png", tight=False)
 
     doc = Doc("Rightmost roots before and after a PPMD (seed Figs 5.9, 5.10)")
     doc.p(f"Operating point: k_c = {k_c / 1e6:.1f} MN/m, {rpm:g} rpm (tau = "
@@ -122,15 +130,23 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
                       f"{r.residuals.max():.1e}", r.N])
     doc.table(["case", "states", "abscissa [1/s]", "frequency [rad/s]", "model", "seed says",
                "max residual", "N"], table)
-    a_seed = results[1][3].abscissa
-    doc.p(f"The seed's claim that the {ratio:.0%} PPMD stabilises this point is not what its "
-          f"linear model gives: the abscissa is {a_seed:+.4f} 1/s "
-          f"({'stable' if a_seed < 0 else 'unstable, though much less so than without it'}). "
-          f"With the same tuning the model needs a mass ratio of at least {r_min:.2f} "
-          f"(searched in steps of {step:g}). The seed's 31 rad/s (from a 0.2 s period in its "
-          f"Fig 5.8) compares with {abs(results[0][3].values[0].imag):.2f} rad/s here; the "
-          f"no-PPMD onset frequency is sqrt(2 k_c/m) = {math.sqrt(2 * k_c / bha.mass):.2f} rad/s. "
-          "Report, do not tune: these numbers are what the model gives (SPEC.md sec 4).")
+    a_seed, a_bare = results[1][3].abscissa, results[0][3].abscissa
+    verdict = "stable" if a_seed < 0 else "unstable" + (
+        ", though less so than without it" if a_seed < a_bare else "")
+    text = (f"The seed's claim that the {ratio:.0%} PPMD stabilises this point is "
+            f"{'' if a_seed < 0 else 'not '}what its linear model gives: the abscissa is "
+            f"{a_seed:+.4f} 1/s ({verdict})." if at_seed else
+            f"With the {ratio:.0%} PPMD the abscissa is {a_seed:+.4f} 1/s ({verdict}).")
+    text += (" The BHA is stable here without a PPMD." if a_bare < 0 else
+             f" With the same tuning the model needs a mass ratio of at least {r_min:.2f} "
+             f"(searched in steps of {step:g})." if math.isfinite(r_min) else
+             f" No mass ratio up to 1 (steps of {step:g}) with the same tuning makes the model "
+             "stable.")
+    text += (f" The seed's 31 rad/s (from a 0.2 s period in its Fig 5.8) compares with "
+             f"{abs(results[0][3].values[0].imag):.2f} rad/s here; the" if at_seed else " The")
+    doc.p(text + f" no-PPMD onset frequency is sqrt(2 k_c/m) = "
+          f"{math.sqrt(2 * k_c / bha.mass):.2f} rad/s. Report, do not tune: these numbers are "
+          "what the model gives (SPEC.md sec 4).")
     doc.figure(out_dir / "eigenvalues.png",
                "Eigenvalues of A_N (dots) and Newton-refined roots (circles)")
     atomic_write(out_dir / "report.md", doc.to_markdown())

@@ -14,20 +14,17 @@ of the stabilising set, and the least stabilising mass over the tuning plane), `
 """
 from __future__ import annotations
 
-import csv
 import math
 import time
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
 
 from .. import ppmd  # noqa: E402
 from ..drillstring.params import PPMD, Drilling, rpm_to_rad_s  # noqa: E402
-from ..drillstring.verify import VibrationThresholds, verify_candidates  # noqa: E402
+from ..drillstring.verification import VibrationThresholds, verify_by_simulation  # noqa: E402
+from ..recording import atomic_write, csv_text, figure, save_figure  # noqa: E402
+from . import study_params  # noqa: E402
 from .min_mass_curve import SEED_105, _first_failure  # noqa: E402
 
 DEFAULTS = dict(speed_rpm=105.0, formation_stiffness_n_per_m=134.4e6,
@@ -47,7 +44,7 @@ def design_grid(bha, spec: dict) -> tuple[np.ndarray, list[PPMD]]:
 
 
 def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
-    p = {**DEFAULTS, **params, **(QUICK if quick else {})}
+    p = study_params(params, DEFAULTS, QUICK, quick=quick, source="ppmd_design_space")
     drilling = Drilling()
     bha, bit = drilling.bha, drilling.pdc
     w, kc = rpm_to_rad_s(float(p["speed_rpm"])), float(p["formation_stiffness_n_per_m"])
@@ -56,12 +53,11 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     alpha = ppmd.abscissa_table(bha, bit, designs, [(w, kc)])[:, 0]
     seconds = time.perf_counter() - t0
     stable = alpha < -float(p["margin_per_s"])
-    with (out_dir / "design_space.csv").open("w", newline="") as f:
-        wr = csv.writer(f)
-        wr.writerow(["mass_kg", "stiffness_n_per_m", "damping_n_s_per_m", "mass_ratio",
-                     "natural_frequency_rad_s", "damping_ratio", "abscissa_per_s", "stable"])
-        for d, r, a, s in zip(designs, R, alpha, stable):
-            wr.writerow([d.mass, d.stiffness, d.damping, *r, a, bool(s)])
+    atomic_write(out_dir / "design_space.csv", csv_text(
+        ["mass_kg", "stiffness_n_per_m", "damping_n_s_per_m", "mass_ratio",
+         "natural_frequency_rad_s", "damping_ratio", "abscissa_per_s", "stable"],
+        [[d.mass, d.stiffness, d.damping, *r, a, bool(s)]
+         for d, r, a, s in zip(designs, R, alpha, stable)]))
 
     # the seed's design and dfwopt's lightest one at this point, both simulated
     seed_d = PPMD(mass=SEED_105["sprung_mass_kg"],
@@ -72,9 +68,10 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
                          mass_ratio=(1e-3, 1.0))
     best = ppmd.search_ppmd(spec, drilling, storage=None, in_memory=True, seed=int(p["seed"]),
                             progress=False).candidates[0].ppmd
-    marks = [("seed (17 t)", seed_d)] + ([("dfwopt min mass", best)] if best else [])
+    marks = ([(f"seed's {SEED_105['speed_rpm']:g} rpm design ({seed_d.mass / 1e3:g} t)", seed_d)]
+             + ([("dfwopt min mass", best)] if best else []))
     a_marks = ppmd.abscissa_table(bha, bit, [m for _, m in marks], [(w, kc)])[:, 0]
-    verdicts = verify_candidates(bha, bit, [m for _, m in marks], [(w, kc)],
+    verdicts = verify_by_simulation(bha, bit, [m for _, m in marks], [(w, kc)],
                                  VibrationThresholds(), names=[n for n, _ in marks])
 
     _plot(out_dir / "design_space.png", R, designs, alpha, stable, marks, a_marks, bha)
@@ -84,7 +81,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
              f"PDC bit at {p['speed_rpm']:g} rpm, k_c = {kc / 1e6:.4g} MN/m, BHA "
              f"{bha.mass / 1e3:.4g} t. Grid: {len(designs)} designs (mass ratio x natural "
              f"frequency x damping ratio, log spaced); {n_stable} have abscissa < "
-             f"-{float(p['margin_per_s']):g} 1/s. Evaluated in {seconds:.3g} s "
+             f"{0 - float(p['margin_per_s']):g} 1/s. Evaluated in {seconds:.3g} s "
              f"({len(designs) / seconds:.4g} designs/s; the seed: about 10 million points in "
              "under 4 h, about 700 points/s).", "", "![design space](design_space.png)", "",
              "| design | mass [kg] | k_f [MN/m] | c_f [kN s/m] | abscissa [1/s] | simulation |",
@@ -95,7 +92,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     if lightest is not None:
         lines += ["", f"Lightest stabilising grid design: {lightest.mass:.0f} kg "
                       f"(the grid's resolution; the search above is not limited by it)."]
-    (out_dir / "report.md").write_text("\n".join(lines) + "\n")
+    atomic_write(out_dir / "report.md", "\n".join(lines) + "\n")
     return {"n_designs": len(designs), "n_stable": n_stable, "seconds_s": seconds,
             "designs_per_s": len(designs) / seconds,
             "seed_design_abscissa_per_s": float(a_marks[0]),
@@ -105,7 +102,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
 
 
 def _plot(path, R, designs, alpha, stable, marks, a_marks, bha) -> None:
-    fig = plt.figure(figsize=(11, 4.6))
+    fig = figure(figsize=(11, 4.6))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     m = np.array([d.mass for d in designs]) / 1e3
     k = np.array([d.stiffness for d in designs]) / 1e6
@@ -137,5 +134,4 @@ def _plot(path, R, designs, alpha, stable, marks, a_marks, bha) -> None:
     fig.colorbar(pc, ax=ax2, label="least stabilising mass ratio")
     ax2.set_title("least stabilising mass (blank: none on the grid)")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120, tight=False)

@@ -18,19 +18,16 @@ reduction_shock_absorber_pct, reduction_ppmd_pct, reduction_both_pct), ``seed_co
 """
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..drillstring.figures import plot_time_histories  # noqa: E402
 from ..drillstring.params import BHA, PPMD, PDCBit, ShockAbsorber, rpm_to_rad_s  # noqa: E402
 from ..drillstring.sim import simulate  # noqa: E402
+from ..recording import atomic_write, csv_text, save_figure, subplots  # noqa: E402
+from . import study_params  # noqa: E402
 
 # Seed Tables 5.3-5.5: speed -> (amplitude mm/s, % shock absorber, % PPMD, % both)
 SEED_TABLES = {
@@ -62,6 +59,8 @@ DEFAULTS = dict(
     t_end_s=20.0, initial="steady", perturbation_m_per_s=1e-3,
     amplitude_floor_mm_per_s=0.1,
 )
+#: --quick: shorter runs, and only the seed's tunings and one heavily damped one.
+QUICK = dict(t_end_s=10.0, absorber_frequencies_hz=[50.0], absorber_damping_ratios=[1.0])
 
 
 def _absorber(mass, f_hz, zeta):
@@ -85,15 +84,7 @@ def _reduction(a, bare, floor):
 
 
 def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
-    p = dict(DEFAULTS)
-    unknown = set(params) - set(DEFAULTS)
-    if unknown:
-        raise ValueError(f"params: unknown keys {sorted(unknown)}; known: {sorted(DEFAULTS)}")
-    p.update(params)
-    if quick:  # smoke run: shorter runs, only the seed's tuning and one heavily damped one
-        p["t_end_s"] = min(p["t_end_s"], 10.0)
-        p["absorber_frequencies_hz"] = [50.0]
-        p["absorber_damping_ratios"] = [1.0]
+    p = study_params(params, DEFAULTS, QUICK, quick=quick, source="ppmd_vs_shock_absorber")
     out_dir = Path(out_dir)
     bha, bit = BHA(), PDCBit()
     kcs = np.asarray(p["formation_stiffness_n_per_m"], float)
@@ -136,41 +127,35 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     r_both = _reduction(both, bare, floor)
 
     # ---- files --------------------------------------------------------------------------
-    with open(out_dir / "table.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["formation_stiffness_n_per_m", "speed_rpm", "amplitude_mm_per_s",
-                    "reduction_shock_absorber_pct", "reduction_ppmd_pct", "reduction_both_pct"])
-        for i, kc in enumerate(kcs):
-            for j, s in enumerate(speeds):
-                w.writerow([f"{kc:.6g}", f"{s:g}", f"{bare[i, j]:.4g}", f"{r_abs[i, j]:.2f}",
-                            f"{r_ppmd[i, j]:.2f}", f"{r_both[i, j]:.2f}"])
-    with open(out_dir / "seed_comparison.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["formation_stiffness_n_per_m", "speed_rpm", "amplitude_mm_per_s",
-                    "seed_amplitude_mm_per_s", "reduction_shock_absorber_pct",
-                    "seed_reduction_shock_absorber_pct", "reduction_seed_tuned_absorber_pct",
-                    "reduction_ppmd_pct", "seed_reduction_ppmd_pct", "reduction_both_pct",
-                    "seed_reduction_both_pct"])
-        for i, kc in enumerate(kcs):
-            for j, s in enumerate(speeds):
-                sd = SEED_TABLES.get(float(kc), {}).get(int(s))
-                sa = _reduction(seed_abs[i][j], bare[i, j], floor) if i in seed_abs else None
-                fmt = (lambda v: "" if v is None else f"{v:.4g}")
-                w.writerow([f"{kc:.6g}", f"{s:g}", f"{bare[i, j]:.4g}", fmt(sd and sd[0]),
-                            f"{r_abs[i, j]:.2f}", fmt(sd and sd[1]), fmt(sa),
-                            f"{r_ppmd[i, j]:.2f}", fmt(sd and sd[2]), f"{r_both[i, j]:.2f}",
-                            fmt(sd and sd[3])])
-    with open(out_dir / "absorber_tuning.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["formation_stiffness_n_per_m", "natural_frequency_hz", "damping_ratio",
-                    "mean_amplitude_mm_per_s", "max_amplitude_mm_per_s"])
-        for f, z, a in tuning:
-            for i, kc in enumerate(kcs):
-                w.writerow([f"{kc:.6g}", f"{f:g}", f"{z:g}", f"{a[i].mean():.4g}",
-                            f"{a[i].max():.4g}"])
+    atomic_write(out_dir / "table.csv", csv_text(
+        ["formation_stiffness_n_per_m", "speed_rpm", "amplitude_mm_per_s",
+         "reduction_shock_absorber_pct", "reduction_ppmd_pct", "reduction_both_pct"],
+        [[f"{kc:.6g}", f"{s:g}", f"{bare[i, j]:.4g}", f"{r_abs[i, j]:.2f}", f"{r_ppmd[i, j]:.2f}",
+          f"{r_both[i, j]:.2f}"] for i, kc in enumerate(kcs) for j, s in enumerate(speeds)]))
+    cmp_rows = []
+    fmt = (lambda v: "" if v is None else f"{v:.4g}")   # noqa: E731
+    for i, kc in enumerate(kcs):
+        for j, s in enumerate(speeds):
+            sd = SEED_TABLES.get(float(kc), {}).get(int(s))
+            sa = _reduction(seed_abs[i][j], bare[i, j], floor) if i in seed_abs else None
+            cmp_rows.append([f"{kc:.6g}", f"{s:g}", f"{bare[i, j]:.4g}", fmt(sd and sd[0]),
+                             f"{r_abs[i, j]:.2f}", fmt(sd and sd[1]), fmt(sa),
+                             f"{r_ppmd[i, j]:.2f}", fmt(sd and sd[2]), f"{r_both[i, j]:.2f}",
+                             fmt(sd and sd[3])])
+    atomic_write(out_dir / "seed_comparison.csv", csv_text(
+        ["formation_stiffness_n_per_m", "speed_rpm", "amplitude_mm_per_s",
+         "seed_amplitude_mm_per_s", "reduction_shock_absorber_pct",
+         "seed_reduction_shock_absorber_pct", "reduction_seed_tuned_absorber_pct",
+         "reduction_ppmd_pct", "seed_reduction_ppmd_pct", "reduction_both_pct",
+         "seed_reduction_both_pct"], cmp_rows))
+    atomic_write(out_dir / "absorber_tuning.csv", csv_text(
+        ["formation_stiffness_n_per_m", "natural_frequency_hz", "damping_ratio",
+         "mean_amplitude_mm_per_s", "max_amplitude_mm_per_s"],
+        [[f"{kc:.6g}", f"{f:g}", f"{z:g}", f"{a[i].mean():.4g}", f"{a[i].max():.4g}"]
+         for f, z, a in tuning for i, kc in enumerate(kcs)]))
 
-    fig, axes = plt.subplots(1, len(kcs), figsize=(4.2 * len(kcs), 3.6), squeeze=False,
-                             sharey=True)
+    fig, axes = subplots(1, len(kcs), figsize=(4.2 * len(kcs), 3.6), squeeze=False,
+                         sharey=True)
     for i, kc in enumerate(kcs):
         ax = axes[0, i]
         ax.semilogy(speeds, np.maximum(bare[i], floor), "k-o", ms=3, label="bare BHA")
@@ -191,8 +176,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
         ax.legend(fontsize=6)
     axes[0, 0].set_ylabel("axial velocity amplitude [mm/s]")
     fig.tight_layout()
-    fig.savefig(out_dir / "amplitudes.png", dpi=120)
-    plt.close(fig)
+    save_figure(fig, out_dir / "amplitudes.png", dpi=120, tight=False)
 
     # time histories of one case with and without PPMD (Figs 3.12-3.16 style)
     kc_h = float(kcs[min(1, len(kcs) - 1)])
@@ -228,12 +212,22 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
             lines.append(f"| {s:g} | {bare[i, j]:.3g}{ref(0)} | {r_abs[i, j]:.1f}{ref(1)} | {sa} | "
                          f"{r_ppmd[i, j]:.1f}{ref(2)} | {r_both[i, j]:.1f}{ref(3)} |")
         lines.append("")
+    seed_mean = {i: seed_abs[i].mean() for i in seed_abs}     # the tuning's own measure
+    tuned = [(f"{kcs[i] / 1e6:g} MN/m: bare {bare[i].mean():.3g}, seed's "
+              f"{SEED_ABSORBER[float(kcs[i])][0]:g} Hz / {SEED_ABSORBER[float(kcs[i])][1]:g} "
+              f"{seed_mean[i]:.3g}, grid's best {best[i][0]:g} Hz / {best[i][1]:g} "
+              f"{abs_best[i].mean():.3g}") for i in sorted(seed_abs)]
+    worse = [i for i in seed_abs if seed_mean[i] > bare[i].mean()]
     lines += ["Negative percentages mean the attachment made the vibration worse. In this model "
-              "the bit sits on the absorber's 200 kg sub, whose own mode is driven by the "
-              "blade delay (negative damping about k_c/w); the seed's lightly damped tunings "
-              "excite it, a heavily damped one isolates the collar from the cutting.", "",
+              f"the bit sits on the absorber's {p['absorber_mass_kg']:g} kg sub, whose own mode "
+              "is driven by the blade delay (negative damping about k_c/w)."
+              + (" Mean amplitude over the speeds [mm/s]: " + "; ".join(tuned) + "." if tuned
+                 else "")
+              + (f" The seed's tuning makes the vibration worse on average at "
+                 f"{', '.join(f'{kcs[i] / 1e6:g}' for i in sorted(worse))} MN/m." if worse
+                 else ""), "",
               "![amplitudes](amplitudes.png)", "", "![histories](histories.png)", ""]
-    (out_dir / "report.md").write_text("\n".join(lines))
+    atomic_write(out_dir / "report.md", "\n".join(lines))
     return {
         "formation_stiffness_n_per_m": [float(k) for k in kcs],
         "speeds_rpm": [float(s) for s in speeds],

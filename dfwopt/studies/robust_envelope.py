@@ -14,19 +14,17 @@ Outputs: ``envelope.csv``, ``reach.csv``, ``robust_envelope.png``, ``report.md``
 """
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
 import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
 
 from .. import ppmd  # noqa: E402
 from ..drillstring.params import Drilling, rpm_to_rad_s  # noqa: E402
-from ..drillstring.verify import VibrationThresholds, verify_candidates  # noqa: E402
+from ..drillstring.verification import VibrationThresholds, verify_by_simulation  # noqa: E402
+from ..recording import atomic_write, csv_text, save_figure, subplots  # noqa: E402
+from . import study_params  # noqa: E402
 from .min_mass_curve import _first_failure  # noqa: E402
 
 DEFAULTS = dict(mass_ratios=[0.1, 0.15, 0.2, 0.25, 0.3],
@@ -65,12 +63,12 @@ def envelope_row(drilling: Drilling, mu: float, s_lo: float, p: dict) -> tuple[d
                              progress=False, require_margin=False).candidates
     designed, a_des = cands[0].ppmd, cands[0].worst_abscissa
     table = ppmd.abscissa_table(bha, bit, [universal, None], pts).max(axis=1)
-    r = ppmd._ratios(bha, designed)
+    r = ppmd.ratios(bha, designed)
     margin = float(p["margin_per_s"])
     row = {"mass_ratio": mu, "mass_kg": designed.mass, "min_speed_rpm": float(s_lo),
            "max_speed_rpm": float(p["max_speed_rpm"]),
            "formation_stiffness_min_n_per_m": kr[0], "formation_stiffness_max_n_per_m": kr[1],
-           "designed_natural_frequency_rad_s": r["natural_frequency_rad_s"],
+           "designed_natural_frequency_rad_s": r["natural_frequency_rad_per_s"],
            "designed_damping_ratio": r["damping_ratio"],
            "designed_worst_abscissa_per_s": a_des,
            "universal_worst_abscissa_per_s": float(table[0]),
@@ -86,7 +84,7 @@ def _verify(drilling, cs, s_lo, p, thresholds):
     (s0, s1) = rpm_to_rad_s(s_lo), rpm_to_rad_s(float(p["max_speed_rpm"]))
     (k0, k1) = p["formation_stiffness_range_n_per_m"]
     pts = [(s0, k0), (s0, k1), (s1, k0), (s1, k1), cs[0].worst_point]
-    vs = verify_candidates(drilling.bha, drilling.pdc, [c.ppmd for c in cs], pts, thresholds,
+    vs = verify_by_simulation(drilling.bha, drilling.pdc, [c.ppmd for c in cs], pts, thresholds,
                            names=[c.name() for c in cs])
     c, v = next(((c, v) for c, v in zip(cs, vs) if v.passed), (cs[0], vs[0]))
     return v, c
@@ -98,7 +96,7 @@ def _reach(rows, key) -> float:
 
 
 def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
-    p = {**DEFAULTS, **params, **(QUICK if quick else {})}
+    p = study_params(params, DEFAULTS, QUICK, quick=quick, source="robust_envelope")
     drilling = Drilling()
     bha = drilling.bha
     rows, reach = [], []
@@ -116,9 +114,9 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
                  "failing_metric": "no envelope meets the margin"}
         if math.isfinite(lo_d):
             v, c = _verify(drilling, cands[lo_d], lo_d, p, thresholds)
-            r = ppmd._ratios(bha, c.ppmd)
+            r = ppmd.ratios(bha, c.ppmd)
             entry.update(verified=v.passed, failing_metric=_first_failure(v),
-                         natural_frequency_rad_s=r["natural_frequency_rad_s"],
+                         natural_frequency_rad_s=r["natural_frequency_rad_per_s"],
                          damping_ratio=r["damping_ratio"])
         base = float(p["base_min_speed_rpm"])
         row_b = next((r for r in mine if r["min_speed_rpm"] == base), None)
@@ -128,18 +126,15 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
         else:
             entry["verified_base_envelope"] = False
         reach.append(entry)
-    with (out_dir / "envelope.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=ENVELOPE_COLUMNS)
-        w.writeheader()
-        w.writerows(rows)
+    atomic_write(out_dir / "envelope.csv",
+                 csv_text(ENVELOPE_COLUMNS, [[r[k] for k in ENVELOPE_COLUMNS] for r in rows]))
     rcols = ["mass_ratio", "designed_reach_min_speed_rpm", "universal_reach_min_speed_rpm",
              "natural_frequency_rad_s", "damping_ratio", "verified", "failing_metric",
              "verified_base_envelope"]
-    with (out_dir / "reach.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=rcols, restval=math.nan)
-        w.writeheader()
-        w.writerows(reach)
-    _plot(out_dir / "robust_envelope.png", rows, float(p["margin_per_s"]))
+    atomic_write(out_dir / "reach.csv",
+                 csv_text(rcols, [[e.get(k, math.nan) for k in rcols] for e in reach]))
+    _plot(out_dir / "robust_envelope.png", rows, float(p["margin_per_s"]),
+          f"{p['universal_frequency_rad_s']:g} rad/s, {p['universal_damping_ratio']:g}")
     kr = p["formation_stiffness_range_n_per_m"]
     lines = ["# How far the envelope grows: designed vs universal PPMD", "",
              f"Envelope [min speed, {p['max_speed_rpm']:g} rpm] x [{kr[0] / 1e6:g}, "
@@ -161,24 +156,24 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
                      f"{'passed' if e['verified_base_envelope'] else 'failed'} |")
     lines += ["", "Reach: the lowest minimum speed of the envelopes tried whose worst abscissa "
               "meets the margin (linear model). `envelope.csv` has every envelope."]
-    (out_dir / "report.md").write_text("\n".join(lines) + "\n")
+    atomic_write(out_dir / "report.md", "\n".join(lines) + "\n")
     return {"n_envelopes": len(rows), "margin_per_s": float(p["margin_per_s"]),
             "reach": [{k: _json(e[k]) for k in ("mass_ratio", "designed_reach_min_speed_rpm",
                                                 "universal_reach_min_speed_rpm", "verified",
                                                 "verified_base_envelope")} for e in reach]}
 
 
-def _plot(path, rows, margin) -> None:
-    fig, ax = plt.subplots(figsize=(7, 4.2))
+def _plot(path, rows, margin, universal: str) -> None:
+    fig, ax = subplots(figsize=(7, 4.2))
     mus = sorted({r["mass_ratio"] for r in rows})
-    colors = plt.cm.viridis(np.linspace(0, 0.9, len(mus)))
+    colors = matplotlib.colormaps["viridis"](np.linspace(0, 0.9, len(mus)))
     for mu, col in zip(mus, colors):
         rr = sorted((r for r in rows if r["mass_ratio"] == mu), key=lambda r: r["min_speed_rpm"])
         s = [r["min_speed_rpm"] for r in rr]
         ax.plot(s, [r["designed_worst_abscissa_per_s"] for r in rr], "o-", color=col,
                 label=f"designed, mass ratio {mu:g}")
         ax.plot(s, [r["universal_worst_abscissa_per_s"] for r in rr], "x--", color=col,
-                label=f"universal (30 rad/s, 0.3), {mu:g}")
+                label=f"universal ({universal}), {mu:g}")
     rr = sorted((r for r in rows if r["mass_ratio"] == mus[0]), key=lambda r: r["min_speed_rpm"])
     ax.plot([r["min_speed_rpm"] for r in rr], [r["no_ppmd_worst_abscissa_per_s"] for r in rr],
             "k:", label="no PPMD")
@@ -189,5 +184,4 @@ def _plot(path, rows, margin) -> None:
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=6, ncol=2)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120, tight=False)

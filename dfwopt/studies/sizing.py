@@ -4,65 +4,64 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from pathlib import Path
 
-import matplotlib
+from ..drillstring.params import rad_s_to_rpm
+from ..errors import InfeasibleError
+from ..problem import load_problem
+from ..recording import atomic_write, save_figure, subplots
+from ..report import SEED_TABLE_5_6, Doc, seed_rotor_energy
+from ..sizing import size, verify_sizing
+from ..units import FT, IN, to_si
+from . import study_params
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from ..errors import InfeasibleError  # noqa: E402
-from ..problem import load_problem  # noqa: E402
-from ..recording import atomic_write, save_figure  # noqa: E402
-from ..report import Doc  # noqa: E402
-from ..sizing import size, verify_sizing  # noqa: E402
-
-FT, IN = 0.3048, 0.0254
+DEFAULTS = dict(problem="flywheel_1kwh", energies_kwh=[1.0], materials=["aisi_4340"])
 
 
 def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
-    base = load_problem(params.get("problem", "flywheel_1kwh"))
-    energies = params.get("energies_kwh", [1.0])
-    materials = params.get("materials", ["aisi_4340"])
-    if quick:   # a coarse sweep that keeps the seed's 1 kWh point
-        energies = sorted(set(energies[::3]) | ({1.0} & set(energies)))
+    p = study_params(params, DEFAULTS, quick=quick, source="sizing")
+    base = load_problem(p["problem"])
+    energies, materials = list(p["energies_kwh"]), list(p["materials"])
     rows = []
     for mat in materials:
         for e in energies:
-            p = base.updated({"sizing.flywheel.energy": f"{e} kWh",
-                              "sizing.flywheel.material": mat})
+            prob = base.updated({"sizing.flywheel.energy": f"{e} kWh",
+                                 "sizing.flywheel.material": mat})
             try:
-                r = size(p.sizing)
+                r = size(prob.sizing)
             except InfeasibleError as exc:
                 rows.append({"material": mat, "energy_kwh": e, "feasible": False,
                              "binding": "; ".join(v.name for v in exc.violations)})
                 continue
-            v, _ = verify_sizing(r, p.sizing)
+            v, _ = verify_sizing(r, prob.sizing)
             f = r.flywheel
             rows.append({"material": mat, "energy_kwh": e, "feasible": True,
                          "length_m": f.length, "mass_kg": f.mass,
-                         "max_speed_rpm": f.max_speed * 30 / math.pi,
+                         "max_speed_rpm": rad_s_to_rpm(f.max_speed),
                          "fatigue_fos": f.fatigue_fos, "verified": v.passed,
-                         "binding": ";".join(r.binding)})
+                         "binding": ";".join(r.binding),
+                         "_section_in": (round(2 * f.outer_radius / IN, 4),
+                                         round(2 * f.inner_radius / IN, 4))})
     cols = ["material", "energy_kwh", "feasible", "length_m", "mass_kg", "max_speed_rpm",
             "fatigue_fos", "verified", "binding"]
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=cols)
+    w = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore")
     w.writeheader()
     for r in rows:
         w.writerow({c: r.get(c, "") for c in cols})
     atomic_write(out_dir / "sizing.csv", buf.getvalue())
 
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
+    sd, e_seed = SEED_TABLE_5_6, seed_rotor_energy()
+    fig, ax = subplots(1, 2, figsize=(10, 3.8))
     for mat in materials:
         pts = [r for r in rows if r["material"] == mat and r["feasible"]]
         ax[0].plot([r["energy_kwh"] for r in pts], [r["length_m"] / FT for r in pts], "o-",
                    label=mat)
         ax[1].plot([r["energy_kwh"] for r in pts], [r["mass_kg"] for r in pts], "o-", label=mat)
     ax[0].axhline(base.sizing.envelope.max_length / FT, ls="--", c="k", lw=0.8)
-    ax[0].plot([1.0], [4.4], "k*", ms=12, label="seed Table 5.6")
-    ax[1].plot([1.0], [132], "k*", ms=12, label="seed Table 5.6")
+    seed_label = "seed Table 5.6 (its energy by eq 2.3)"
+    ax[0].plot([e_seed / 3.6e6], [sd["flywheel_length_ft"]], "k*", ms=12, label=seed_label)
+    ax[1].plot([e_seed / 3.6e6], [sd["flywheel_mass_kg"]], "k*", ms=12, label=seed_label)
     ax[0].set(xlabel="usable energy [kWh]", ylabel="rotor length [ft]")
     ax[1].set(xlabel="usable energy [kWh]", ylabel="rotor mass [kg]")
     for a in ax:
@@ -70,20 +69,50 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     ax[0].legend(fontsize=7)
     save_figure(fig, out_dir / "sizing.png")
 
-    seed = next(r for r in rows if r["material"] == "aisi_4340" and r["energy_kwh"] == 1.0) \
-        if any(r["material"] == "aisi_4340" and r["energy_kwh"] == 1.0 for r in rows) else None
+    seed = next((r for r in rows if r["material"] == "aisi_4340" and r["energy_kwh"] == 1.0
+                 and r["feasible"]), None)
+    env, fl = base.sizing.envelope, base.sizing.flywheel
+    kpsi = to_si("1 kpsi", "Pa")
+    feas = [r for r in rows if r["feasible"]]
+    n_ver = sum(bool(r["verified"]) for r in feas)
     doc = Doc("Study: flywheel sizing (seed Table 5.6)")
-    doc.p("Each point is the sizing NLP (minimum rotor length) in the seed's envelope (9 in "
-          "BHA, 3 in bore, 30 kpsi, 120 ksi, gaps 0.15/0.575 in) at 30,000 -> 10,000 rpm, "
-          "verified by its discharge simulation. The rotor section is the same for every "
-          "energy and material (the gaps bind), so mass is set by the energy alone "
-          "(m = 2 J_p / (r_o^2 + r_i^2)) and length by the density.")
+    text = (f"Each point is the sizing NLP (minimum rotor {fl.objective}) in the envelope of "
+            f"`{base.name}` ({env.bha_outer_diameter / IN:g} in BHA, "
+            f"{env.mud_bore_diameter / IN:g} in bore, {env.max_pressure / kpsi:g} kpsi, "
+            f"{env.vessel_allowable_stress / kpsi:g} ksi, gaps {env.outer_gap / IN:g}/"
+            f"{env.inner_gap / IN:g} in) with the speed capped at "
+            f"{rad_s_to_rpm(fl.max_speed):,.0f} rpm and a speed ratio of {fl.speed_ratio:g}, "
+            f"verified by its discharge simulation: {len(feas)} of {len(rows)} points feasible, "
+            f"{n_ver} of them verified.")
+    sections = {r["_section_in"] for r in feas}
+    speeds = {round(r["max_speed_rpm"], 3) for r in feas}
+    gaps = all({"outer_gap", "inner_gap"} <= set(r["binding"].split(";")) for r in feas)
+    if feas and len(sections) == 1:
+        (od, idia), = sections
+        text += (f" The rotor section ({od:g}/{idia:g} in) is the same at every feasible point"
+                 + (" (both gaps bind)" if gaps else ""))
+        text += (" and so is the top speed, so the mass is set by the energy alone "
+                 "(m = 2 J_p/(r_o^2 + r_i^2)) and the length by the density." if len(speeds) == 1
+                 else "; the top speed differs between points (the binding column says why).")
+    elif feas:
+        text += (f" The rotor section differs between points ({len(sections)} sections; the "
+                 "binding column says which constraints set each).")
+    doc.p(text)
     if seed:
         doc.table(["quantity", "seed", "dfwopt (AISI 4340)"], [
-            ["length [ft]", 4.4, seed["length_m"] / FT], ["mass [kg]", 132, seed["mass_kg"]],
-            ["max speed [rpm]", 30000, seed["max_speed_rpm"]]])
-        doc.p("The seed's 132 kg / 4.4 ft rotor stores about 0.93 kWh; an exact 1 kWh rotor of "
-              "its section weighs 142 kg, and its length follows from the density.")
+            ["length [ft]", sd["flywheel_length_ft"], seed["length_m"] / FT],
+            ["mass [kg]", sd["flywheel_mass_kg"], seed["mass_kg"]],
+            ["max speed [rpm]", sd["max_speed_rpm"], seed["max_speed_rpm"]],
+            ["usable energy [kWh]", e_seed / 3.6e6, seed["energy_kwh"]]])
+        doc.p(f"The seed's {sd['flywheel_mass_kg']:g} kg / {sd['flywheel_length_ft']:g} ft rotor "
+              f"stores {e_seed / 3.6e6:.3f} kWh (eq 2.3 on its {sd['flywheel_id_in']:g}/"
+              f"{sd['flywheel_od_in']:g} in section, {sd['max_speed_rpm']:,.0f} -> "
+              f"{sd['min_speed_rpm']:,.0f} rpm); a rotor of that section and speed range "
+              f"storing exactly {seed['energy_kwh']:g} kWh weighs "
+              f"{sd['flywheel_mass_kg'] * seed['energy_kwh'] * 3.6e6 / e_seed:.1f} kg "
+              f"(dfwopt's AISI 4340 rotor: {seed['mass_kg']:.1f} kg, on "
+              f"{seed['_section_in'][0]:g}/{seed['_section_in'][1]:g} in at "
+              f"{seed['max_speed_rpm']:,.0f} rpm), and its length follows from the density.")
     doc.table(cols, [[r.get(c, "") for c in cols] for r in rows])
     doc.figure(out_dir / "sizing.png", "Rotor length and mass vs usable energy")
     atomic_write(out_dir / "report.md", doc.to_markdown())

@@ -15,21 +15,24 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .. import dde  # noqa: E402
 from ..drillstring import linear  # noqa: E402
 from ..drillstring.linear import onset_speed_rpm  # noqa: E402
 from ..drillstring.params import BHA, PDCBit, ppmd_physical, rad_s_to_rpm, rpm_to_rad_s  # noqa: E402
-from ..recording import atomic_write, csv_text, save_figure  # noqa: E402
-from . import grid  # noqa: E402
+from ..recording import atomic_write, csv_text, save_figure, subplots  # noqa: E402
+from . import grid, study_params  # noqa: E402
 from ..report import Doc  # noqa: E402
 
 __all__ = ["Chart", "chart", "check_sample", "run"]
+
+#: Grids are ``[start, stop, count]``; ``check_points``: random grid points re-checked by Newton.
+DEFAULTS = dict(speed_rpm=[40.0, 200.0, 601], formation_stiffness_n_per_m=[20e6, 200e6, 500],
+                ppmd_mass_ratios=[0.0, 0.1, 0.15, 0.2], ppmd_natural_frequency_rad_per_s=30.0,
+                ppmd_damping_ratio=0.3, bha_mass_kg=87_000.0, n_blades=8, check_points=2000)
+QUICK = dict(speed_rpm=[40.0, 200.0, 81], formation_stiffness_n_per_m=[20e6, 200e6, 46],
+             check_points=200)
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,20 +137,15 @@ def check_sample(ch: Chart, n: int, seed: int = 0, bha_mass: float = 87_000.0,
 
 
 def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
-    p = dict(params)
-    speeds = grid(p.get("speed_rpm", [40.0, 200.0, 601]), "speed_rpm")
-    stiff = grid(p.get("formation_stiffness_n_per_m", [20e6, 200e6, 500]),
-                      "formation_stiffness_n_per_m")
-    ratios = np.asarray(p.get("ppmd_mass_ratios", [0.0, 0.1, 0.15, 0.2]), float)
-    wn = float(p.get("ppmd_natural_frequency_rad_per_s", 30.0))
-    zeta = float(p.get("ppmd_damping_ratio", 0.3))
-    m = float(p.get("bha_mass_kg", 87_000.0))
-    n = int(p.get("n_blades", 8))
-    n_check = int(p.get("check_points", 2000))
-    if quick:
-        speeds = np.linspace(speeds[0], speeds[-1], 81)
-        stiff = np.linspace(stiff[0], stiff[-1], 46)
-        n_check = min(n_check, 200)
+    p = study_params(params, DEFAULTS, QUICK, quick=quick, source="stability_chart")
+    speeds = grid(p["speed_rpm"], "speed_rpm")
+    stiff = grid(p["formation_stiffness_n_per_m"], "formation_stiffness_n_per_m")
+    ratios = np.asarray(p["ppmd_mass_ratios"], float)
+    wn = float(p["ppmd_natural_frequency_rad_per_s"])
+    zeta = float(p["ppmd_damping_ratio"])
+    m = float(p["bha_mass_kg"])
+    n = int(p["n_blades"])
+    n_check = int(p["check_points"])
     kw = dict(bha_mass=m, natural_frequency=wn, damping_ratio=zeta, n_blades=n)
     t0 = time.perf_counter()
     ch = chart(stiff, speeds, ratios, **kw)
@@ -174,8 +172,8 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
             if np.any(ratios == 0) else None)
 
     # figure: one panel per mass ratio + overlay of the boundaries
-    fig, axes = plt.subplots(1, len(ratios) + 1, figsize=(3.2 * (len(ratios) + 1), 3.6),
-                             sharey=True)
+    fig, axes = subplots(1, len(ratios) + 1, figsize=(3.2 * (len(ratios) + 1), 3.6),
+                         sharey=True)
     ext = [stiff[0] / 1e6, stiff[-1] / 1e6, speeds[0], speeds[-1]]
     for ax, r, s, on in zip(axes, ratios, ch.stable, ch.onset_speed_rpm):
         ax.imshow(s.T, origin="lower", aspect="auto", extent=ext, cmap="RdYlGn", vmin=0, vmax=1,
@@ -226,7 +224,8 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
           f"({t_check:.1f} s): {chk['disagreements']} disagreement(s), "
           f"{chk['near_boundary']} point(s) within 1e-6 1/s of the boundary.")
     if err0 is not None:
-        doc.p(f"Without PPMD the onset speed matches rpm* = 60/(n pi) sqrt(2 k_c/m) to "
+        doc.p(f"Without PPMD the onset speed {'matches' if err0 < 1e-6 else 'differs from'} "
+              f"rpm* = 60/(n pi) sqrt(2 k_c/m) {'to' if err0 < 1e-6 else 'by up to'} "
               f"{err0:.2e} rpm over the whole stiffness range.")
     doc.figure(out_dir / "stability_chart.png",
                "Stable (green) and unstable (red) operating points; black: onset speed")

@@ -28,7 +28,7 @@ Beside each point stands the linear model:
 
 Runs start from the steady drilling state with an axial velocity kick (``initial = "steady"``)
 and, when ``initials`` lists it, also from rest on a flat bottom with the top drive ramped up
-(``"startup"``, the large disturbance of :mod:`dfwopt.drillstring.verify`).
+(``"startup"``, the large disturbance of :mod:`dfwopt.drillstring.disturbances`).
 
 Outputs: ``tables.csv`` (Tables 6.1-6.4 points beside the seed's values), ``sweeps.csv``
 (Figs 5.33-5.38: amplitude vs sprung/unsprung added mass and vs formation stiffness),
@@ -36,21 +36,18 @@ Outputs: ``tables.csv`` (Tables 6.1-6.4 points beside the seed's values), ``swee
 """
 from __future__ import annotations
 
+import inspect
 import time
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..drillstring import linear  # noqa: E402
 from ..drillstring.params import (BHA, PPMD, PDCBit, RollerConeBit, ppmd_physical,  # noqa: E402
                                   rpm_to_rad_s)
 from ..drillstring.sim import simulate  # noqa: E402
-from ..recording import atomic_write, csv_text, save_figure  # noqa: E402
-from . import grid  # noqa: E402
+from ..recording import atomic_write, csv_text, save_figure, subplots  # noqa: E402
+from . import grid, study_params  # noqa: E402
 from ..report import Doc  # noqa: E402
 from .chebyshev_vs_simulation import linear_onset_rpm  # noqa: E402
 
@@ -124,6 +121,9 @@ DEFAULTS = dict(
     window_s=40.0,
     amplitude_floor_mm_per_s=0.1,
 )
+#: --quick: half-length runs, one start, coarser sweeps.
+QUICK = dict(t_end_s=10.0, window_s=5.0, initials=["steady"], sweep_mass_ratios=[0.0, 0.15, 0.3],
+             sweep_formation_stiffness_n_per_m=[20e6, 200e6, 4])
 
 
 # --------------------------------------------------------------------------------------------
@@ -244,8 +244,8 @@ def _index(cases, kind, kc=None, s=None, rs=None, ru=None, ini=None) -> int:
 def _plot_tables(path, tab, kcs, speeds, ratios, initials, floor):
     """Tables 6.1-6.4 as amplitude-vs-speed panels (rows: bits, columns: k_c), seed as x."""
     ini0 = initials[0]
-    fig, axes = plt.subplots(2, len(kcs), figsize=(4.0 * len(kcs), 7.0), squeeze=False,
-                             sharex=True)
+    fig, axes = subplots(2, len(kcs), figsize=(4.0 * len(kcs), 7.0), squeeze=False,
+                         sharex=True)
     for row, name in enumerate(BITS):
         for j, kc in enumerate(kcs):
             ax = axes[row, j]
@@ -285,7 +285,7 @@ def _plot_tables(path, tab, kcs, speeds, ratios, initials, floor):
 def _plot_figures(path, amp, cases, speeds, sweep_ratios, sweep_k, k_fig, rpm_fig, floor):
     """Figs 5.33-5.38: amplitude vs PPMD mass per speed, sprung vs unsprung added mass, and
     vs formation stiffness with 15 % added mass (rows: PDC, roller cone)."""
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7.0), squeeze=False)
+    fig, axes = subplots(2, 3, figsize=(13, 7.0), squeeze=False)
     for row, name in enumerate(BITS):
         lab = "PDC" if name == "pdc" else "roller cone"
         ax = axes[row, 0]                                     # Fig 5.33 / 5.34
@@ -347,12 +347,126 @@ def _fmt(v, spec=".4g"):
     return "" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, spec)
 
 
+def _span(values, fmt=".0f") -> str:
+    """``lo-hi`` of the finite values (one number when they are equal)."""
+    v = [x for x in values if x is not None and np.isfinite(x)]
+    if not v:
+        return "-"
+    lo, hi = format(min(v), fmt), format(max(v), fmt)
+    return lo if lo == hi else f"{lo} to {hi}" if min(v) < 0 else f"{lo}-{hi}"
+
+
+def _pdc_differences(tab, kcs, speeds, ratios, ini0, on0, on15, f_cycle, wn) -> tuple[str, str]:
+    """Two pieces of the PDC paragraph, each sentence chosen by the simulated and linear
+    results (amplitude > 1 mm/s: the point bounces)."""
+    onset = dict(zip(kcs, on0))
+    quiet = [(kc, s) for kc in kcs for s in speeds
+             if SEED_BARE["pdc"].get(kc, {}).get(int(s), np.inf) <= 0.5 and s < onset[kc]]
+    first = ""
+    if quiet:
+        first = ("The seed prints " + _span([SEED_BARE["pdc"][kc][int(s)] for kc, s in quiet],
+                                            ".1f")
+                 + " mm/s at points below these onsets, where the simulator here gives "
+                 + ", ".join(f"{tab[('pdc', ini0, kc, s, 0.0)][0]:.3g} mm/s ({s:g} rpm, "
+                             f"{kc / 1e6:g} MN/m)" for kc, s in quiet) + f" (`{ini0}` start). ")
+    if 0.15 not in ratios:
+        return first, ""
+    seed15 = SEED_REDUCTION["pdc"]
+    big = [(v[0.15], kc, s) for kc in kcs for s in speeds
+           for v in [seed15.get(kc, {}).get(int(s), {})] if v.get(0.15, 0) >= 90
+           and SEED_BARE["pdc"][kc][int(s)] > 1.0]
+    bounce = [(kc, s) for kc in kcs for s in speeds if tab[("pdc", ini0, kc, s, 0.0)][0] > 1.0]
+    flips = [(kc, s) for kc, s in bounce if tab[("pdc", ini0, kc, s, 0.15)][0] <= 1.0]
+    band = dict(zip(kcs, zip(on15, on0)))
+    inside = [(kc, s) for kc, s in flips if band[kc][0] <= s < band[kc][1]]
+    text = ""
+    if big:
+        v, kc, s = max(big)
+        text += (f"The seed's reductions of 90 % or more on points that bounce without PPMD "
+                 f"({len(big)} points, e.g. {v:g} % at {s:g} rpm, {kc / 1e6:g} MN/m) mark points "
+                 "its PPMD stabilised; ")
+    else:
+        text += "The seed reports no reduction of 90 % or more on a bouncing point; "
+    text += (f"here the 0.15 PPMD lowers the linear onset by {_span(on0 - on15, '.1f')} rpm, and "
+             f"{len(flips)} of the {len(bounce)} bouncing table points stop bouncing with it "
+             f"({len(inside)} of them inside that band). ")
+    still = [(kc, s) for kc, s in bounce if (kc, s) not in flips]
+    if still:
+        f_ppmd = wn / (2 * np.pi)
+        red_here = [tab[("pdc", ini0, kc, s, 0.15)][1] for kc, s in still]
+        red_seed = [seed15.get(kc, {}).get(int(s), {}).get(0.15) for kc, s in still]
+        text += ("Where the bounce persists it is a limit cycle near the crossing frequency "
+                 "sqrt(2 k_c/m) (" + ", ".join(f"{f:.1f}" for f in f_cycle) + " Hz), "
+                 + ("above" if np.all(f_cycle > f_ppmd) else "not everywhere above")
+                 + f" the PPMD's {f_ppmd:.2f} Hz, and its size is set by the bit leaving the "
+                 f"rock: the PPMD reduces it by {_span(red_here)} % there (the seed: "
+                 f"{_span(red_seed)} % at the same points).")
+    return first, text
+
+
+def _roller_cone_differences(tab, kcs, speeds, ratios, initials, ini0, free, ratio_forced, rc,
+                             wn, red, seed_red, fmt_red) -> str:
+    """The roller-cone paragraph, each sentence chosen by the results."""
+    bare_abs = [tab[("roller_cone", ini0, kc, s, 0.0)][2] for kc in kcs for s in speeds]
+    text = ("Roller cone: the seed's model has no axial damping, so without a PPMD the free "
+            "vibration set off by the initial disturbance "
+            + ("never decays (abscissa 0)" if max(abs(a) for a in bare_abs) < 1e-9 else
+               f"is hardly damped (abscissa up to {min(bare_abs):+.2g} 1/s)")
+            + " and adds to the forced response to the rock surface")
+    if 0.15 in ratios:
+        a15 = [tab[("roller_cone", ini0, kc, s, 0.15)][2] for kc in kcs for s in speeds]
+        text += ("; the 0.15 PPMD " + ("damps it (abscissa < 0)" if max(a15) < 0 else
+                                       f"leaves an abscissa up to {max(a15):+.2g} 1/s")
+                 + f" and the simulated amplitude is {_span(ratio_forced, '.2f')} x the linear "
+                 "forced amplitude")
+    forced = [tab[("roller_cone", ini0, kc, s, 0.0)][3] for kc in kcs for s in speeds]
+    text += (f". The {rc.surface_amplitude * 1e3:g} mm surface of b = {rc.surface_lobes:g} "
+             f"lobe (Table 5.2) forces {_span(forced, '.1f')} mm/s at {min(speeds):g}-"
+             f"{max(speeds):g} rpm"
+             + (", less than" if max(forced) < min(free.values()) else ", against")
+             + " the free vibration that W_0 applied to a bit resting on the rock (the "
+             "`startup` start) sets off, W_0/sqrt(k_c m) = "
+             + ", ".join(f"{v:.1f}" for v in free.values()) + " mm/s at "
+             + ", ".join(f"{kc / 1e6:g}" for kc in kcs) + " MN/m.")
+    seed_bare = [(kc, s, TABLE_6_3[kc][int(s)]) for kc in kcs for s in speeds
+                 if int(s) in TABLE_6_3.get(kc, {})]
+    if seed_bare:
+        err = {i: np.mean([abs(tab[("roller_cone", i, kc, s, 0.0)][0] - v) / v
+                           for kc, s, v in seed_bare]) for i in initials}
+        best = min(err, key=err.get)
+        sim = {i: _span([tab[("roller_cone", i, kc, s, 0.0)][0] for kc, s, _ in seed_bare])
+               for i in initials}
+        text += (" Without PPMD the seed's Table 6.3 has " + _span([v for *_, v in seed_bare])
+                 + " mm/s; the simulation "
+                 + "; ".join(f"`{i}`: {sim[i]} mm/s (mean deviation {100 * err[i]:.0f} %)"
+                             for i in initials) + ".")
+        if best == "startup" and len(initials) > 1:
+            text += (" So the seed's roller-cone runs were probably started from rest, and its "
+                     + _span([v for kc in kcs for d in TABLE_6_4.get(kc, {}).values()
+                              for v in d.values()])
+                     + " % reductions (Table 6.4) measure chiefly the damping of that free "
+                     "vibration.")
+    text += (" dfwopt's mean roller-cone reductions: "
+             + "; ".join(f"`{i}`: {fmt_red(red['roller_cone'][i])}" for i in initials)
+             + f" (seed Table 6.4: {fmt_red(seed_red['roller_cone'])}).")
+    seed_r = [v for v in seed_red["roller_cone"].values() if np.isfinite(v)]
+    here = [v for v in red["roller_cone"][ini0].values() if np.isfinite(v)]
+    seed_grows = len(seed_r) > 1 and all(b > a for a, b in zip(seed_r, seed_r[1:]))
+    if seed_grows and here and max(here) - min(here) < 0.5 * (max(seed_r) - min(seed_r)):
+        f_lo, f_hi = (rc.surface_lobes * x / 60 for x in (min(speeds), max(speeds)))
+        text += (f" That the seed's reduction grows with the mass ratio ({_span(seed_r, '.1f')} "
+                 f"%) while dfwopt's hardly changes ({_span(here, '.1f')} %, `{ini0}`) is not "
+                 "explained by this model: once the free vibration is damped, the remaining "
+                 "forced response barely depends on the PPMD mass (a "
+                 f"{wn / (2 * np.pi):.1f} Hz absorber "
+                 + ("above" if wn / (2 * np.pi) > f_hi else "against")
+                 + f" the {f_lo:.1f}-{f_hi:.1f} Hz forcing).")
+    return text
+
+
 def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     """Run the study into ``out_dir`` (module docstring); returns a JSON-able summary."""
-    unknown = set(params) - set(DEFAULTS)
-    if unknown:
-        raise ValueError(f"params: unknown keys {sorted(unknown)}; known: {sorted(DEFAULTS)}")
-    p = {**DEFAULTS, **params}
+    p = study_params(params, DEFAULTS, QUICK, quick=quick, source="universal_ppmd")
     kcs = [float(k) for k in p["formation_stiffness_n_per_m"]]
     speeds = [float(s) for s in p["speeds_rpm"]]
     ratios = [float(r) for r in p["table_mass_ratios"]]
@@ -370,12 +484,6 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
                          f"{p['window_s']}")
     if any(r <= 0 for r in ratios) or any(r < 0 for r in sweep_ratios):
         raise ValueError("table_mass_ratios: must be > 0; sweep_mass_ratios: must be >= 0")
-    if quick:   # smoke run: half-length runs, one start, coarser sweeps
-        p["t_end_s"] = min(float(p["t_end_s"]), 10.0)
-        p["window_s"] = min(float(p["window_s"]), 5.0)
-        initials = initials[:1]
-        sweep_ratios = [r for r in sweep_ratios if r in (0.0, 0.15, 0.3)] or sweep_ratios[:2]
-        sweep_k = np.linspace(sweep_k[0], sweep_k[-1], 4)
     out_dir = Path(out_dir)
     bha = BHA()
     bits = {"pdc": PDCBit(), "roller_cone": RollerConeBit()}
@@ -450,14 +558,15 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     doc.p(f"Table 5.1 BHA ({bha.mass:,.0f} kg), PDC bit (Table 5.1, k_c set through eps) and "
           f"roller-cone bit (Table 5.2: s_0 = {bits['roller_cone'].surface_amplitude * 1e3:g} mm, "
           f"b = {bits['roller_cone'].surface_lobes:g}). Universal PPMD: {wn:g} rad/s, damping "
-          f"ratio {zeta:g}, mass ratio 0.15 (and {', '.join(f'{r:g}' for r in ratios[1:])} as "
-          f"in Table 6.4). Simulation: {p['t_end_s']:g} s runs, amplitude = half peak-to-peak "
-          f"collar axial velocity over the last {p['window_s']:g} s (long, because near the "
-          "onset the PDC bit bursts with a 30-40 s period: bounce, stick, spin-up above the "
-          "onset, quiet, slow-down, again); starts: "
+          f"ratio {zeta:g}, mass ratios {', '.join(f'{r:g}' for r in ratios)} (the seed: 0.15, "
+          f"and 0.2, 0.25 in Table 6.4). Simulation: {p['t_end_s']:g} s runs, amplitude = half "
+          f"peak-to-peak collar axial velocity over the last {p['window_s']:g} s (near the "
+          "onset the PDC bit can burst: bounce, stick, spin-up above the onset, quiet, "
+          "slow-down, again, a cycle a short window can miss); starts: "
           + ", ".join(f"`{i}`" for i in initials) + f" (steady: axial kick "
           f"{p['perturbation_m_per_s'] * 1e3:g} mm/s; startup: at rest on a flat bottom, top "
-          f"drive ramped over 2 s). Reductions floored at {floor:g} mm/s. {n_runs} runs in "
+          f"drive ramped over {inspect.signature(simulate).parameters['ramp_s'].default:g} s). "
+          f"Reductions floored at {floor:g} mm/s. {n_runs} runs in "
           f"{t_sim:.1f} s (one batched simulate call per bit; step {dts['pdc'] * 1e3:.2g} ms).")
     doc.p("Seed Table 6.2 (PDC reductions) is missing from the seed's text (only its title "
           "survives in the list of tables); its mass-ratio-0.15 column is taken from the "
@@ -523,25 +632,18 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     worse = [f"{kc / 1e6:g} MN/m, {s:g} rpm, {r:g}, `{i}`" for i in initials for kc in kcs
              for s in speeds for r in ratios if tab[("pdc", i, kc, s, r)][1] < -1.0]
     doc.h("Differences from the seed, explained")
-    doc.p("PDC: the linear abscissa predicts which points bounce: "
+    pdc_text = _pdc_differences(tab, kcs, speeds, ratios, ini0, on0, on15, f_cycle, wn)
+    doc.p("PDC: the linear abscissa and the simulation agree on which points bounce at "
           + ", ".join(f"{agree[i]} of {len(kcs) * len(speeds)} (`{i}` start)" for i in initials)
-          + f" table points agree (abscissa > 0 <=> simulated amplitude > 1 mm/s without PPMD; "
+          + f" table points (abscissa > 0 <=> simulated amplitude > 1 mm/s without PPMD; "
           f"{n_unstable} points are linearly unstable). Linear onset without / with the 0.15 "
           "PPMD: " + ", ".join(f"{kc / 1e6:g} MN/m: {x:.1f} / {y:.1f} rpm" for kc, x, y in
                                zip(kcs, on0, on15))
-          + ". The seed prints 0.1-0.5 mm/s at points just below these onsets (100 rpm at 80 "
-          "MN/m, 140 rpm at 160 MN/m) where the simulator here bounces or bursts; the seed "
-          "states neither its initial condition, nor its run length, nor its window. "
-          "Mean PDC reduction by the PPMD where the bare BHA bounces: "
+          + ". " + pdc_text[0] + "The seed states neither its initial condition, nor its run "
+          "length, nor its window. Mean PDC reduction by the PPMD where the bare BHA bounces: "
           + "; ".join(f"`{i}`: {fmt_red(red['pdc'][i])}" for i in initials)
-          + f" (seed, 0.15, all points of Tables 5.3-5.5: {seed_red['pdc']['0.15']:.1f} %). "
-          "The seed's 90-100 % reductions near the onset (e.g. 97.9 % at 90 rpm, 80 MN/m) mark "
-          "points its PPMD stabilised; here the 0.15 PPMD lowers the onset by only "
-          f"{np.min(on0 - on15):.1f}-{np.max(on0 - on15):.1f} rpm, so only points inside that "
-          "band flip. Below the onset the bounce is a limit cycle near the crossing frequency "
-          "sqrt(2 k_c/m) (" + ", ".join(f"{f:.1f}" for f in f_cycle) + " Hz), above the "
-          f"PPMD's {wn / (2 * np.pi):.2f} Hz, and its size is set by the bit leaving the rock, "
-          "so the PPMD only trims it (the seed's 20-34 % at 60-80 rpm agree with that)."
+          + (f" (seed, 0.15, all points of Tables 5.3-5.5: {seed_red['pdc']['0.15']:.1f} %). "
+             if "0.15" in seed_red["pdc"] else ". ") + pdc_text[1]
           + (" Negative reductions (" + ", ".join(worse) + ") are bursts: a PPMD that moves "
              "the onset close to the point makes the run burst (slow growth, bounce, spin-up, "
              "quiet) with peaks above the bare limit cycle." if worse else ""))
@@ -549,38 +651,19 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     free = {kc: 1e3 * bha.static_load / np.sqrt(kc * bha.mass) for kc in kcs}
     ratio_forced = [tab[("roller_cone", i, kc, s, 0.15)][0] / tab[("roller_cone", i, kc, s,
                                                                    0.15)][3]
-                    for i in initials for kc in kcs for s in speeds]
-    doc.p("Roller cone: the seed's model has no axial damping, so without a PPMD the free "
-          "vibration set off by the initial disturbance never decays (abscissa 0) and adds to "
-          "the forced response to the rock surface; the PPMD damps it (abscissa < 0) and leaves "
-          "the forced response, which the linear formula gives (with the 0.15 PPMD the "
-          f"simulated amplitude is {np.min(ratio_forced):.2f}-{np.max(ratio_forced):.2f} x the "
-          "linear forced amplitude). The forced part is small: a "
-          f"{rc.surface_amplitude * 1e3:g} mm surface of b = {rc.surface_lobes:g} lobe (Table "
-          "5.2) forces "
-          f"{min(tab[('roller_cone', ini0, kc, s, 0.0)][3] for kc in kcs for s in speeds):.1f}-"
-          f"{max(tab[('roller_cone', ini0, kc, s, 0.0)][3] for kc in kcs for s in speeds):.1f}"
-          " mm/s at 60-140 rpm. The free part depends on the start: W_0 applied to a bit resting "
-          "on the rock (the `startup` start) sets off a velocity amplitude W_0/sqrt(k_c m) = "
-          + ", ".join(f"{v:.1f}" for v in free.values()) + " mm/s at "
-          + ", ".join(f"{kc / 1e6:g}" for kc in kcs) + " MN/m, which with the forced part "
-          "reproduces the size and the k_c trend of the seed's Table 6.3 (55-85 mm/s, falling "
-          "with k_c); so the seed's roller-cone runs were probably started from rest, and its "
-          "70-98 % reductions (Table 6.4) measure chiefly the damping of that free vibration. "
-          "dfwopt's mean roller-cone reductions: "
-          + "; ".join(f"`{i}`: {fmt_red(red['roller_cone'][i])}" for i in initials)
-          + f" (seed Table 6.4: {fmt_red(seed_red['roller_cone'])}). That the seed's reduction "
-          "grows with the mass ratio and with k_c, while dfwopt's hardly changes, is not "
-          "explained by this model: once the free vibration is damped, the remaining forced "
-          f"response barely depends on the PPMD mass (a {wn / (2 * np.pi):.1f} Hz absorber "
-          f"above the {rc.surface_lobes * min(speeds) / 60:.1f}-"
-          f"{rc.surface_lobes * max(speeds) / 60:.1f} Hz forcing).")
+                    for i in initials for kc in kcs for s in speeds if 0.15 in ratios]
+    doc.p(_roller_cone_differences(tab, kcs, speeds, ratios, initials, ini0, free,
+                                   ratio_forced, rc, wn, red, seed_red, fmt_red))
     a67 = float(pdc_abscissa(bha.mass, 67.2e6, 80.0, 0.15, 0.0, wn, zeta,
                              bits["pdc"].n_blades)[0])
+    n_still = sum(tab[("pdc", ini0, kc, s, 0.15)][2] > 0 for kc in kcs for s in speeds
+                  if 0.15 in ratios)
     doc.p("SPEC.md sec 4: the seed's claim that the 15 % PPMD stabilises k_c = 67 MN/m at 80 rpm "
-          f"is not reproduced by the linear model (abscissa {a67:+.3f} 1/s there); in the same "
-          "way the table points just below the onset stay unstable here. Numbers are reported "
-          "as the model gives them, not tuned to the seed's sentences.")
+          f"is {'' if a67 < 0 else 'not '}reproduced by the linear model (abscissa {a67:+.3f} "
+          "1/s there)"
+          + (f"; {n_still} table points stay linearly unstable with the 0.15 PPMD" if n_still
+             else "") + ". Numbers are reported as the model gives them, not tuned to the "
+          "seed's sentences.")
     atomic_write(out_dir / "report.md", doc.to_markdown())
 
     def _j(v):
