@@ -45,7 +45,25 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("list", help="list shipped problems and studies")
     sh = sub.add_parser("show", help="print a shipped problem file")
     sh.add_argument("name")
-    w = sub.add_parser("worker", help="join a distributed PPMD search as one more worker")
+    w = sub.add_parser(
+        "worker", help="join a distributed search (ppmd, apmd, lateral) as one more worker",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Join a search that `dfwopt solve --storage URL` created (it prints the "
+                    "study's name) and run its trials in this process.",
+        epilog="studies a worker can join (by the prefix of their name):\n"
+               "  ppmd-min_mass-*, ppmd-robust-*, ppmd-pareto-*\n"
+               "      the PPMD stage's linear optuna searches: trials until the study holds "
+               "its target\n"
+               "      (or --trials N)\n"
+               "  ppmd-sim-min_mass-*, ppmd-sim-robust-*\n"
+               "      the PPMD stage's searches with the simulation in the loop (the lightest "
+               "verified PPMD,\n"
+               "      the robust tuning): sequential, so the worker follows the search to its "
+               "end, running\n"
+               "      each round (a batch of probed masses) that no other worker holds; "
+               "--trials does not apply\n"
+               "  apmd-*      the APMD stage's optuna search\n"
+               "  lateral-*   the lateral stage's optuna search")
     w.add_argument("study", help="study name (printed by `dfwopt solve --storage`)")
     w.add_argument("--storage", required=True, help="the study's RDB URL")
     w.add_argument("--trials", type=int, default=None, help="trials for this worker")
@@ -84,7 +102,9 @@ def _print_summary(result, out: Path) -> None:
         from .drillstring.params import rad_s_to_rpm
         from .units import FT, IN
         f = result.stages["sizing"].result.flywheel
-        print(f"  flywheel  {2 * f.outer_radius / IN:.3f}/{2 * f.inner_radius / IN:.3f} in"
+        n = getattr(result.stages["sizing"].result, "modules", 1)
+        each = f"{n} modules, each " if n > 1 else ""
+        print(f"  flywheel  {each}{2 * f.outer_radius / IN:.3f}/{2 * f.inner_radius / IN:.3f} in"
               f" x {f.length / FT:.2f} ft, {f.mass:.1f} kg, {f.energy / 3.6e6:.3f} kWh at "
               f"{rad_s_to_rpm(f.max_speed):,.0f} rpm")
     for name, st in result.stages.items():
@@ -155,14 +175,28 @@ def _check_storage(url: str) -> None:
         raise ProblemError("--storage", "<url>", str(exc).removeprefix("storage: ")) from None
 
 
+def _worker_for(study: str):
+    """The ``run_worker`` of the stage whose study this is (by the name's prefix)."""
+    if study.startswith("apmd-"):
+        from .apmd.search import run_worker
+    elif study.startswith("lateral-"):
+        from .lateral.search import run_worker
+    elif study.startswith("ppmd-"):
+        from .ppmd import run_worker
+    else:
+        raise ProblemError(study, "study", "not a dfwopt study name (ppmd-*, ppmd-sim-*, apmd-*, "
+                           "lateral-*; see `dfwopt worker --help`)")
+    return run_worker
+
+
 def _cmd_worker(a) -> int:
-    from .ppmd import run_worker
+    run_worker = _worker_for(a.study)
     _check_storage(a.storage)
     if a.trials is not None and a.trials < 1:
         raise ProblemError("--trials", "trials", f"must be >= 1, got {a.trials}")
     try:
         n = run_worker(a.study, a.storage, a.trials)
-    except ValueError as exc:          # no such study, or a study of another kind
+    except (ValueError, KeyError) as exc:   # no such study, or a study of another kind
         raise ProblemError(a.study, "study", str(exc)) from None
     print(f"worker: {n} trials finished in study {a.study}", file=sys.stderr)
     return 0

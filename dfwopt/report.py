@@ -235,7 +235,8 @@ def table_5_6_rows(problem, res) -> list[list]:
     def free(name, scale=1.0, unit=""):
         return f"{name} does not bind ({con[name].slack / scale:.3g}{unit} to spare)"
 
-    e_seed, e = seed_rotor_energy(), f.energy
+    n_mod = getattr(res, "modules", 1)
+    e_seed, e = seed_rotor_energy(), n_mod * f.energy     # all modules together
     same_section = (abs(2 * f.inner_radius / IN - s["flywheel_id_in"]) < 5e-3
                     and abs(2 * f.outer_radius / IN - s["flywheel_od_in"]) < 5e-3)
     same_speeds = (abs(rad_s_to_rpm(f.max_speed) - s["max_speed_rpm"]) < 0.5
@@ -269,7 +270,7 @@ def table_5_6_rows(problem, res) -> list[list]:
     if same_section and same_speeds:
         why_mass = (f"same section and speeds as the table's rotor, so the mass scales with the "
                     f"energy: the table's {s['flywheel_mass_kg']:g} kg store "
-                    f"{e_seed / 3.6e6:.3f} kWh (eq 2.3), this rotor {e / 3.6e6:.3f} kWh "
+                    f"{e_seed / 3.6e6:.3f} kWh (eq 2.3), this design {e / 3.6e6:.3f} kWh "
                     f"(x {e / e_seed:.3f})")
     else:
         why_mass = (f"another section or speed range than the table's: m = 2 J_p/(r_o^2 + r_i^2) "
@@ -292,11 +293,18 @@ def table_5_6_rows(problem, res) -> list[list]:
     rows = [  # quantity, seed, dfwopt, why
         ["flywheel ID [in]", s["flywheel_id_in"], 2 * f.inner_radius / IN, why_id],
         ["flywheel OD [in]", s["flywheel_od_in"], 2 * f.outer_radius / IN, why_od],
-        ["flywheel length [ft]", s["flywheel_length_ft"], f.length / FT,
-         "; ".join(why_len) or "no length limit binds (energy, length, bending_frequency)"],
+        ["rotors", 1, n_mod,
+         (f"the rotordynamic constraint: one rotor of this section cannot keep its first bending "
+          f"mode clear of the spin range, {n_mod} identical modules of 1/{n_mod} of the energy "
+          "can" if n_mod > 1 else "one rotor meets every constraint")],
+        ["flywheel length [ft]" + (", all rotors" if n_mod > 1 else ""), s["flywheel_length_ft"],
+         n_mod * f.length / FT,
+         ((f"{n_mod} x {f.length / FT:.3g} ft: " if n_mod > 1 else "")
+          + ("; ".join(why_len) or "no length limit binds (energy, length, bending_frequency)"))],
         ["max spin speed [rpm]", s["max_speed_rpm"], rad_s_to_rpm(f.max_speed),
          "; ".join(why_speed) or "no speed limit binds (speed, hoop_stress, fatigue)"],
-        ["flywheel mass [kg]", s["flywheel_mass_kg"], f.mass, why_mass],
+        ["flywheel mass [kg]" + (", all rotors" if n_mod > 1 else ""), s["flywheel_mass_kg"],
+         n_mod * f.mass, (f"{n_mod} x {f.mass:.4g} kg: " if n_mod > 1 else "") + why_mass],
         ["usable energy [kWh]", e_seed / 3.6e6, e / 3.6e6, why_energy],
         ["unbalance eccentricity [m]", s["unbalance_eccentricity_m"], f.unbalance_eccentricity,
          "problem input"],
@@ -374,7 +382,9 @@ def write_report(result, out_dir: Path) -> dict[str, Path]:
     if "sizing" in result.stages:
         f = result.stages["sizing"].result.flywheel
         doc.h("Design summary")
-        rows = [["flywheel", f"{2 * f.outer_radius / IN:.3f}/{2 * f.inner_radius / IN:.3f} in x "
+        n_mod = getattr(result.stages["sizing"].result, "modules", 1)
+        rows = [["flywheel", (f"{n_mod} modules, each " if n_mod > 1 else "")
+                 + f"{2 * f.outer_radius / IN:.3f}/{2 * f.inner_radius / IN:.3f} in x "
                  f"{f.length / FT:.2f} ft, {f.mass:.1f} kg, {f.energy / 3.6e6:.3f} kWh, "
                  f"{rad_s_to_rpm(f.max_speed):,.0f}->{rad_s_to_rpm(f.min_speed):,.0f} rpm"]]
         for name, st in result.stages.items():

@@ -1,7 +1,7 @@
 """A design script using dfwopt's public API only (SPEC.md sec 5).
 
 Loads the shipped 1 kWh problem, asks for 1.5 kWh and a wider formation-stiffness envelope for
-the proof-mass damper, solves, and prints the design. Run:
+the proof-mass damper over the upper speeds, solves, and prints the design. Run:
 
     python examples/design_script.py [--quick] [--out DIR]
 """
@@ -21,16 +21,19 @@ def main(argv=None) -> int:
     problem = problem.updated({
         "sizing.flywheel.energy": "1.5 kWh",                           # more energy
         "ppmd.formation_stiffness_range": ["70 MN/m", "130 MN/m"],     # softer and harder rock
+        "ppmd.speed_range": ["115 rpm", "140 rpm"],                    # ... at the upper speeds
     })
     result = dfwopt.solve(problem, out_dir=a.out, quick=a.quick)
     result.write()                        # result.json, report.md, report.html in out_dir
     d = result.to_dict()
 
-    fw = d["sizing"]["flywheel"]
+    fw, mods = d["sizing"]["flywheel"], d["sizing"]["modules"]
     print(f"status: {d['status']} (exit {result.exit_code})")
-    print(f"flywheel: OD {fw['outer_diameter_m'] / 0.0254:.3f} in, ID "
-          f"{fw['inner_diameter_m'] / 0.0254:.3f} in, length {fw['length_m']:.3f} m, "
-          f"mass {fw['mass_kg']:.1f} kg, energy {fw['energy_j'] / 3.6e6:.3f} kWh")
+    print(f"flywheel: {mods['n_modules']} module(s), each OD {fw['outer_diameter_m'] / 0.0254:.3f} "
+          f"in, ID {fw['inner_diameter_m'] / 0.0254:.3f} in, length {fw['length_m']:.3f} m, "
+          f"mass {fw['mass_kg']:.1f} kg, energy {fw['energy_j'] / 3.6e6:.3f} kWh; in all "
+          f"{mods['total_length_m']:.3f} m, {mods['total_mass_kg']:.1f} kg, "
+          f"{mods['total_energy_j'] / 3.6e6:.3f} kWh")
     if "amb" in d:
         print(f"amb: radial K {d['amb']['radial']['stiffness_n_per_m']:.3g} N/m, axial K "
               f"{d['amb']['axial']['stiffness_n_per_m']:.3g} N/m, decay "

@@ -48,7 +48,7 @@ def _table(md: str, header_start: str) -> dict[str, list[str]]:
         if not ln.startswith("|"):
             break
         cells = [c.strip() for c in ln.strip("|").split(" | ")]
-        rows[cells[0]] = cells[1:]
+        rows[cells[0].replace(", all rotors", "")] = cells[1:]   # totals when split in modules
     return rows
 
 
@@ -83,10 +83,13 @@ def test_binding_constraints_named_are_exactly_the_binding_ones(name, reports):
 def test_numbers_quoted_are_the_results(name, reports):
     prob, res, md = reports[name]
     f, oc, ic = res.flywheel, res.outer_container, res.inner_container
+    n = res.modules
     rows = _table(md, "quantity | seed (Table 5.6)")
+    assert rows["rotors"][1] == _fmt(n)
     mine = {"flywheel ID [in]": 2 * f.inner_radius / IN, "flywheel OD [in]": 2 * f.outer_radius / IN,
-            "flywheel length [ft]": f.length / FT, "max spin speed [rpm]": rad_s_to_rpm(f.max_speed),
-            "flywheel mass [kg]": f.mass, "usable energy [kWh]": f.energy / 3.6e6,
+            "flywheel length [ft]": n * f.length / FT,
+            "max spin speed [rpm]": rad_s_to_rpm(f.max_speed),
+            "flywheel mass [kg]": n * f.mass, "usable energy [kWh]": n * f.energy / 3.6e6,
             "outer container ID [in]": oc.inner_diameter / IN,
             "inner container OD [in]": ic.outer_diameter / IN}
     for q, v in mine.items():
@@ -101,16 +104,17 @@ def test_numbers_quoted_are_the_results(name, reports):
     mass_why = rows["flywheel mass [kg]"][-1]
     if "same section and speeds" in mass_why:
         assert f"store {e_seed / 3.6e6:.3f} kWh" in mass_why
-        assert f"this rotor {f.energy / 3.6e6:.3f} kWh" in mass_why
-        assert f"(x {f.energy / e_seed:.3f})" in mass_why
-        assert f.mass / s["flywheel_mass_kg"] == pytest.approx(f.energy / e_seed, rel=1e-6)
+        assert f"this design {n * f.energy / 3.6e6:.3f} kWh" in mass_why
+        assert f"(x {n * f.energy / e_seed:.3f})" in mass_why
+        assert n * f.mass / s["flywheel_mass_kg"] == pytest.approx(n * f.energy / e_seed, rel=1e-6)
     else:
         assert f"J_p = {f.polar_inertia:.4g} kg m^2" in mass_why
     fl = prob.sizing.flywheel
     if "energy" in res.binding:
         assert f"stores exactly {fl.energy / 3.6e6:g} kWh" in rows["flywheel length [ft]"][-1]
     summary = _table(md, "stage | design")["flywheel"][0]
-    assert summary == (f"{2 * f.outer_radius / IN:.3f}/{2 * f.inner_radius / IN:.3f} in x "
+    assert summary == ((f"{n} modules, each " if n > 1 else "")
+                       + f"{2 * f.outer_radius / IN:.3f}/{2 * f.inner_radius / IN:.3f} in x "
                        f"{f.length / FT:.2f} ft, {f.mass:.1f} kg, {f.energy / 3.6e6:.3f} kWh, "
                        f"{rad_s_to_rpm(f.max_speed):,.0f}->{rad_s_to_rpm(f.min_speed):,.0f} rpm")
 

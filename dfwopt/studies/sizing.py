@@ -36,14 +36,17 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
             v, _ = verify_sizing(r, prob.sizing)
             f = r.flywheel
             rows.append({"material": mat, "energy_kwh": e, "feasible": True,
-                         "length_m": f.length, "mass_kg": f.mass,
+                         "modules": r.modules, "length_m": f.length, "mass_kg": f.mass,
+                         "total_length_m": r.modules * f.length,
+                         "total_mass_kg": r.modules * f.mass,
                          "max_speed_rpm": rad_s_to_rpm(f.max_speed),
                          "fatigue_fos": f.fatigue_fos, "verified": v.passed,
                          "binding": ";".join(r.binding),
                          "_section_in": (round(2 * f.outer_radius / IN, 4),
                                          round(2 * f.inner_radius / IN, 4))})
-    cols = ["material", "energy_kwh", "feasible", "length_m", "mass_kg", "max_speed_rpm",
-            "fatigue_fos", "verified", "binding"]
+    cols = ["material", "energy_kwh", "feasible", "modules", "length_m", "mass_kg",
+            "total_length_m", "total_mass_kg", "max_speed_rpm", "fatigue_fos", "verified",
+            "binding"]
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore")
     w.writeheader()
@@ -55,15 +58,16 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     fig, ax = subplots(1, 2, figsize=(10, 3.8))
     for mat in materials:
         pts = [r for r in rows if r["material"] == mat and r["feasible"]]
-        ax[0].plot([r["energy_kwh"] for r in pts], [r["length_m"] / FT for r in pts], "o-",
+        ax[0].plot([r["energy_kwh"] for r in pts], [r["total_length_m"] / FT for r in pts],
+                   "o-", label=mat)
+        ax[1].plot([r["energy_kwh"] for r in pts], [r["total_mass_kg"] for r in pts], "o-",
                    label=mat)
-        ax[1].plot([r["energy_kwh"] for r in pts], [r["mass_kg"] for r in pts], "o-", label=mat)
     ax[0].axhline(base.sizing.envelope.max_length / FT, ls="--", c="k", lw=0.8)
     seed_label = "seed Table 5.6 (its energy by eq 2.3)"
     ax[0].plot([e_seed / 3.6e6], [sd["flywheel_length_ft"]], "k*", ms=12, label=seed_label)
     ax[1].plot([e_seed / 3.6e6], [sd["flywheel_mass_kg"]], "k*", ms=12, label=seed_label)
-    ax[0].set(xlabel="usable energy [kWh]", ylabel="rotor length [ft]")
-    ax[1].set(xlabel="usable energy [kWh]", ylabel="rotor mass [kg]")
+    ax[0].set(xlabel="usable energy [kWh]", ylabel="rotor length, all modules [ft]")
+    ax[1].set(xlabel="usable energy [kWh]", ylabel="rotor mass, all modules [kg]")
     for a in ax:
         a.grid(alpha=0.3)
     ax[0].legend(fontsize=7)
@@ -97,11 +101,19 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     elif feas:
         text += (f" The rotor section differs between points ({len(sections)} sections; the "
                  "binding column says which constraints set each).")
+    split = [r for r in feas if r["modules"] > 1]
+    if split:
+        text += (f" At {len(split)} of {len(feas)} feasible points the rotordynamic constraint "
+                 "(first bending mode clear of the spin range) splits the energy over "
+                 + ", ".join(sorted({f"{r['modules']}" for r in split})) + " identical modules; "
+                 "in the table below length_m and mass_kg are per module, total_length_m and "
+                 "total_mass_kg of all modules.")
     doc.p(text)
     if seed:
         doc.table(["quantity", "seed", "dfwopt (AISI 4340)"], [
-            ["length [ft]", sd["flywheel_length_ft"], seed["length_m"] / FT],
-            ["mass [kg]", sd["flywheel_mass_kg"], seed["mass_kg"]],
+            ["rotors", 1, seed["modules"]],
+            ["length, all rotors [ft]", sd["flywheel_length_ft"], seed["total_length_m"] / FT],
+            ["mass, all rotors [kg]", sd["flywheel_mass_kg"], seed["total_mass_kg"]],
             ["max speed [rpm]", sd["max_speed_rpm"], seed["max_speed_rpm"]],
             ["usable energy [kWh]", e_seed / 3.6e6, seed["energy_kwh"]]])
         doc.p(f"The seed's {sd['flywheel_mass_kg']:g} kg / {sd['flywheel_length_ft']:g} ft rotor "
@@ -110,7 +122,8 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
               f"{sd['min_speed_rpm']:,.0f} rpm); a rotor of that section and speed range "
               f"storing exactly {seed['energy_kwh']:g} kWh weighs "
               f"{sd['flywheel_mass_kg'] * seed['energy_kwh'] * 3.6e6 / e_seed:.1f} kg "
-              f"(dfwopt's AISI 4340 rotor: {seed['mass_kg']:.1f} kg, on "
+              f"(dfwopt's AISI 4340 design: {seed['total_mass_kg']:.1f} kg in "
+              f"{seed['modules']} rotor{'s' if seed['modules'] > 1 else ''}, on "
               f"{seed['_section_in'][0]:g}/{seed['_section_in'][1]:g} in at "
               f"{seed['max_speed_rpm']:,.0f} rpm), and its length follows from the density.")
     doc.table(cols, [[r.get(c, "") for c in cols] for r in rows])
@@ -118,5 +131,6 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     atomic_write(out_dir / "report.md", doc.to_markdown())
     return {"points": len(rows), "feasible": sum(r["feasible"] for r in rows),
             "verified": sum(bool(r.get("verified")) for r in rows),
-            "seed_length_m": seed["length_m"] if seed else None,
-            "seed_mass_kg": seed["mass_kg"] if seed else None}
+            "seed_modules": seed["modules"] if seed else None,
+            "seed_length_m": seed["total_length_m"] if seed else None,
+            "seed_mass_kg": seed["total_mass_kg"] if seed else None}
