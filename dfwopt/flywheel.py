@@ -5,8 +5,10 @@ radial companion), stored energy (2.3), ASME elliptic fatigue over the speed cyc
 properties, and the discharge simulation that verifies a sized rotor.
 
 The algebraic functions use only arithmetic, so they accept floats, numpy arrays and CasADi
-symbols alike: the sizing NLP and the independent re-evaluation of its answer call the same
-formulas.
+symbols alike: the sizing NLP and the re-evaluation of its answer (``sizing.verify_sizing``) call
+the same formulas, so that re-evaluation catches solver tolerances, not formula errors. The
+formulas themselves are checked against closed forms in the tests (solid disc centre, thin
+ring); the one independent verification of a sized rotor is the discharge simulation.
 """
 from __future__ import annotations
 

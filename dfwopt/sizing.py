@@ -67,13 +67,13 @@ from .materials import CATALOGUE, Material, get_material
 from .amb.flexrotor import EB_NODE, EB_NODE_2, RotorLayout
 from .schema import opt, q
 from .verdict import Check, Verdict
+from .units import IN
 
 __all__ = ["Envelope", "FlywheelSpec", "SizingSpec", "ConstraintReport", "FlywheelDesign",
            "Container", "SizingResult", "size", "evaluate_constraints", "diagnose_infeasibility",
            "verify_sizing", "CONSTRAINTS", "RotordynamicRequirement", "bending_frequency_estimate",
            "fem_bending_frequency"]
 
-IN = 0.0254
 
 
 # ----------------------------------------------------------------------------- problem section

@@ -12,11 +12,21 @@ from functools import lru_cache
 
 import pint
 
-__all__ = ["to_si", "UnitError", "registry", "IN", "FT"]
+__all__ = ["to_si", "UnitError", "registry", "IN", "FT", "rpm_to_rad_s", "rad_s_to_rpm"]
 
 #: One inch and one foot [m], for printing lengths in the units of the seed's tables.
 IN = 0.0254
 FT = 0.3048
+
+
+def rpm_to_rad_s(rpm):
+    """Convert rev/min to rad/s."""
+    return rpm * (2.0 * math.pi / 60.0)
+
+
+def rad_s_to_rpm(w):
+    """Convert rad/s to rev/min."""
+    return w * (60.0 / (2.0 * math.pi))
 
 
 class UnitError(ValueError):

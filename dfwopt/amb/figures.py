@@ -6,13 +6,13 @@ Every function takes plain arrays or result objects, writes one PNG and returns 
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
 from ..recording import save_figure, subplots
 from .loop import AXES
+from ..units import rad_s_to_rpm
 
 __all__ = ["levitation_figures", "gain_region_figure", "campbell_figure", "mode_shape_figure",
            "dynamic_stiffness_figure"]
@@ -117,7 +117,7 @@ def campbell_figure(cd, out: Path, *, min_speed: float, max_speed: float, critic
     top = max(float(rpm[-1]) / 60.0, 1.0)
     ax.plot(rpm, rpm / 60.0, "k-", lw=0.8, label="1X")
     for a in (ax, az):
-        a.axvspan(min_speed * 30 / math.pi, max_speed * 30 / math.pi, color="0.9", zorder=0)
+        a.axvspan(rad_s_to_rpm(min_speed), rad_s_to_rpm(max_speed), color="0.9", zorder=0)
         a.grid(alpha=0.3)
     for c in critical:
         ax.plot(c.speed_rpm, c.frequency_hz, "o", mfc="none",

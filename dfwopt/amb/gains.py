@@ -49,6 +49,7 @@ import numpy as np
 import scipy.linalg
 
 from ..errors import InfeasibleError, Violation
+from ..units import rad_s_to_rpm
 from .loop import AXES, AXIAL, RADIAL, axis_params, closed_loop, equivalent_damping, \
     equivalent_stiffness
 
@@ -512,7 +513,7 @@ def _subsystem_constraints(spec, rotor, which: str, ps, gref, dists, smoothing, 
                                    rd.rigid_mode_damping_ratio)
 
         name = f"decay_rate_{which}" if k == 0 else \
-            f"decay_rate_{which}_at_{spin * 30 / math.pi:.0f}_rpm"
+            f"decay_rate_{which}_at_{rad_s_to_rpm(spin):.0f}_rpm"
         cons[name] = _Constraint(alpha - callback(f"abscissa_{which}_{k}", margin), alpha,
                                  "1/s", alpha, ">=")
     if which == "radial" and spec.robust_gain_factor > 1.0:

@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from ..units import FT, IN
 
 __all__ = ["FlywheelRotor", "RotorStructure", "radial_rotor_matrices", "unbalance_force"]
 
@@ -175,7 +176,7 @@ class FlywheelRotor:
     @classmethod
     def seed(cls) -> "FlywheelRotor":
         """The seed's rotor (Table 5.6): 6.9 in / 4.9 in x 4.4 ft, 132 kg."""
-        inch, ft = 0.0254, 0.3048
+        inch, ft = IN, FT
         return cls.from_hollow_cylinder(3.45 * inch, 2.45 * inch, 4.4 * ft, mass=132.0)
 
     def structure(self) -> RotorStructure:

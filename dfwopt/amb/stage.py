@@ -45,6 +45,7 @@ from .loop import (AXIAL, RADIAL, axis_params, closed_loop, equivalent_damping,
                    equivalent_stiffness, iso_zone, sensitivity_peaks, spectral_abscissa)
 from .rotor import FlywheelRotor
 from .spec import AMBSpec
+from ..units import rad_s_to_rpm
 
 __all__ = ["AMBResult", "Candidate", "run_amb_stage", "scenario_settings", "rotor_from_sizing",
            "prepare_rotor", "flexible_figures"]
@@ -126,8 +127,10 @@ class AMBResult:
             rows.append([f"{ax} decay rate [1/s]", seed[f"decay_rate_{ax}_per_s"] if seed
                          else "-", acc[f"decay_rate_{ax}_per_s"]])
         rows.append(["seed's quoted K_AMB radial / axial [N/m]", "6.23e5 / 5.8e7 (sec 5.5)",
-                     ""])
-        rows.append(["verified", bool(seed and seed["verdict"]["passed"]), True])
+                     (f"eq 5.2 on Table 5.7: {seed['radial']['stiffness_n_per_m']:.3g} / "
+                      f"{seed['axial']['stiffness_n_per_m']:.3g}") if seed else "-"])
+        rows.append(["verified", bool(seed and seed["verdict"]["passed"]),
+                     bool(acc["verdict"]["passed"])])
         doc.table(["quantity", "seed (Table 5.7)", f"dfwopt ({self.accepted})"], rows)
         c = self.certificate
         doc.p(f"Stability certificate: Lyapunov LMI A^T P + P A + 2 alpha P < 0, P > 0, solved "
@@ -322,14 +325,14 @@ def _certify(spec, rotor, cand, alpha):
     if isinstance(r, FlexibleRotor):
         st = r.structure()
         m = len(st.xy_pairs)
-        cover = (f"the reduced flexible loop at {spec.spin_speed * 30 / math.pi:,.0f} rpm: "
+        cover = (f"the reduced flexible loop at {rad_s_to_rpm(spec.spin_speed):,.0f} rpm: "
                  f"{m} modes per plane ({', '.join(st.names[:m])}) below "
                  f"{r.cutoff_hz:,.0f} Hz, radial {loop.subsystem_matrix(RADIAL).shape[0]} "
                  f"and axial {loop.subsystem_matrix(AXIAL).shape[0]} states; modes above "
                  "the cut-off and other speeds are covered by the eigenvalues of the "
                  "unreduced loop and the Campbell diagram, not by the LMI")
     else:
-        cover = (f"the rigid-rotor loop at {spec.spin_speed * 30 / math.pi:,.0f} rpm, radial "
+        cover = (f"the rigid-rotor loop at {rad_s_to_rpm(spec.spin_speed):,.0f} rpm, radial "
                  f"{loop.subsystem_matrix(RADIAL).shape[0]} and axial "
                  f"{loop.subsystem_matrix(AXIAL).shape[0]} states")
     return certs, rates, cover

@@ -78,13 +78,13 @@ import scipy.linalg as sla
 from ..schema import opt, q
 from ..timoshenko import DOF_NAMES, _plane_matrices, element_matrices, section_properties
 from .params import PPMD
+from ..units import IN
 
 __all__ = ["Section", "Stabiliser", "PointMass", "Attachment", "LumpedTop", "Damping", "FEMSpec",
            "FEMModel", "ReducedModel", "assemble", "lumped_equivalent_section",
            "drill_pipe_length", "seed_bha_spec", "seed_drillstring_spec", "default_cutoff_hz",
            "AXIAL", "TORSIONAL", "LATERAL", "STEEL"]
 
-IN = 0.0254
 #: Direction codes of :attr:`FEMModel.dof_direction`.
 AXIAL, TORSIONAL, LATERAL = 0, 1, 2
 _DIRECTIONS = {"axial": AXIAL, "torsional": TORSIONAL, "lateral": LATERAL}

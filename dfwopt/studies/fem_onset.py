@@ -49,6 +49,7 @@ from ..report import Doc
 from . import grid, study_params
 from .chebyshev_vs_simulation import linear_onset_rpm
 from .chebyshev_vs_simulation import simulated_onset_rpm as lumped_onset_rpm
+from ..units import IN
 
 __all__ = ["run", "DEFAULTS", "QUICK", "SEED_CLAIMS"]
 
@@ -372,8 +373,8 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     doc.p(f"PDC bit (Table 5.1, n = {bit.n_blades}, W_f = a l sigma = {wf / 1e3:.1f} kN), k_c "
           f"from {stiff[0] / 1e6:g} to {stiff[-1] / 1e6:g} MN/m ({stiff.size} values, eps "
           f"scaled), W_0 = {', '.join(f'{w / 1e3:g}' for w in loads)} kN. FEM-BHA: "
-          f"{bha_m.spec.sections[0].outer_diameter / 0.0254:.2f} x "
-          f"{bha_m.spec.sections[0].inner_diameter / 0.0254:.0f} in steel collar of "
+          f"{bha_m.spec.sections[0].outer_diameter / IN:.2f} x "
+          f"{bha_m.spec.sections[0].inner_diameter / IN:.0f} in steel collar of "
           f"{bha_m.spec.bha_length:.1f} m ({bha_m.total_mass / 1e3:.1f} t, "
           f"{bha_m.polar_inertia:.0f} kg m^2: the lumped m and J), {p['n_elements']} elements, "
           f"the lumped top (K_T, C_T). FEM-drillstring: the same collar plus "

@@ -31,6 +31,7 @@ from pathlib import Path
 
 from ..recording import atomic_write, csv_text
 from . import study_params
+from ..units import rpm_to_rad_s
 
 DEFAULTS = dict(problem="lateral_granite", speed_rpm=165.0, dampings_n_s_per_m=[600.0, 30000.0],
                 starts=["startup", "steady"], ramp_s=8.0, t_end_s=20.0, window_s=6.0,
@@ -64,7 +65,7 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
     spec = replace(prob.lateral, ramp=float(p["ramp_s"]), t_end=float(p["t_end_s"]),
                    window=float(p["window_s"]))
     drilling = prob.drilling
-    w = float(p["speed_rpm"]) * math.pi / 30.0
+    w = rpm_to_rad_s(float(p["speed_rpm"]))
     dampings = [float(c) for c in p["dampings_n_s_per_m"]]
     for s in p["starts"]:
         if s not in ("startup", "steady"):

@@ -30,13 +30,13 @@ from ..problem import load_problem
 from ..recording import atomic_write, csv_text
 from ..sizing import FlywheelDesign, size
 from . import study_params
+from ..units import FT, IN
 
 __all__ = ["run"]
 
 DEFAULTS = dict(problem="flywheel_1kwh", speeds=100, seed_bearing_offset_m=0.1,
                 dfwopt_gains="nlp")
 QUICK = dict(speeds=30)
-IN, FT = 0.0254, 0.3048
 
 
 def _seed_rotor(problem, offset: float, cutoff_hz: float) -> FlexibleRotor:
