@@ -88,6 +88,8 @@ from ..schema import opt, q
 from . import _fem_kernels as FK
 from . import _kernels as K
 from .fem import AXIAL, TORSIONAL, FEMModel, default_cutoff_hz
+from .onset import bisect_onset
+from .sim import time_grid
 from .metrics import Metrics
 from .params import PDCBit, RollerConeBit, rpm_to_rad_s
 
@@ -473,7 +475,9 @@ def simulate(sm: SimModel, bit: PDCBit | RollerConeBit, speed_rad_s, *,
              dt: float | None = None, h_lambda: float = 0.5, record: bool = True,
              record_dt: float | None = None, window_s: float | None = None,
              record_nodes=None, max_delay_s: float = 10.0, surface: str = "trajectory",
-             gravity: float = 9.81) -> FEMSimResult:
+             gravity: float = 9.81, sprung_kick_m_per_s=None, depth_of_cut_step=0.0,
+             prior_formation_stiffness=None, prior_static_load=None,
+             judge_from_s=None) -> FEMSimResult:
     """Simulate P runs of one reduced FEM model (module docstring).
 
     Parameters
@@ -499,6 +503,18 @@ def simulate(sm: SimModel, bit: PDCBit | RollerConeBit, speed_rad_s, *,
     max_delay_s : history ring length [s] (a longer stick stops the run with status 2).
     surface : "trajectory" or "memory" (as in :func:`dfwopt.drillstring.sim.simulate`).
     gravity : [m/s^2] for :meth:`FEMModel.static_forces`.
+    sprung_kick_m_per_s : scalar or (P,), optional (``steady``): axial velocity kick of every
+        attachment's own u_z DOF (the lumped ``sprung_kick_m_per_s``) while the string gets
+        ``perturbation_m_per_s``; None: the attachments move with the string. The physical
+        velocity field is projected onto the reduced basis (least squares over the axial DOFs).
+    depth_of_cut_step : scalar or (P,) (``steady``, PDC): the depth of cut stepped by this
+        fraction of its steady value at t = 0 (the string displaced rigidly by ``fraction d /
+        n`` against the surface the previous blade left), as the lumped simulator.
+    prior_formation_stiffness, prior_static_load : scalar or (P,), optional (``steady``): the
+        steady start is that of this k_c / W_0 (default the run's), then the run's k_c and W_0
+        act (formation change, weight step).
+    judge_from_s : scalar or (P,): time [s] from which ``metrics.off_bottom_time_s`` counts
+        off-bottom time (default 0; ``ramp_s`` for ``startup``), as the lumped simulator.
     """
     if not isinstance(sm, SimModel):
         raise ValueError(f"sm: expected a SimModel from fem_sim.prepare, got "
@@ -539,6 +555,20 @@ def simulate(sm: SimModel, bit: PDCBit | RollerConeBit, speed_rad_s, *,
         raise ValueError("eccentricity, wob_inclination: must be >= 0 (and the tilt < pi/2)")
     kick = _bc(perturbation_m_per_s, P, "perturbation_m_per_s")
     rkick = _bc(rotary_kick_rad_per_s, P, "rotary_kick_rad_per_s")
+    skick = None if sprung_kick_m_per_s is None else _bc(sprung_kick_m_per_s, P,
+                                                         "sprung_kick_m_per_s")
+    d_step = _bc(depth_of_cut_step, P, "depth_of_cut_step")
+    if not pdc and np.any(d_step != 0):
+        raise ValueError("depth_of_cut_step: defined for a PDC bit only")
+    kc_pre = kc.copy() if prior_formation_stiffness is None else _bc(
+        prior_formation_stiffness, P, "prior_formation_stiffness")
+    w0_pre = W0.copy() if prior_static_load is None else _bc(prior_static_load, P,
+                                                            "prior_static_load")
+    if np.any(~np.isfinite(kc_pre)) or np.any(kc_pre <= 0) or np.any(~np.isfinite(w0_pre)) \
+            or np.any(w0_pre <= 0):
+        raise ValueError("prior_formation_stiffness, prior_static_load: must be > 0")
+    judge = _bc((ramp_s if initial == "startup" else 0.0) if judge_from_s is None
+                else judge_from_s, P, "judge_from_s")
     loff = _bc(lateral_offset_m, P, "lateral_offset_m")
     lvel = _bc(lateral_velocity_m_per_s, P, "lateral_velocity_m_per_s")
     model = sm.model
@@ -552,6 +582,12 @@ def simulate(sm: SimModel, bit: PDCBit | RollerConeBit, speed_rad_s, *,
     hook = np.zeros((P, rA))
     top_uz = model.dof(model.top_node, "u_z")
     hook_row = sm.Ma_inv @ sm.Ta[top_uz]
+    ia = np.flatnonzero(model.dof_direction == AXIAL)
+    att_z = np.array([d["u_z"] for d in model.attachment_dofs
+                      if d.get("u_z", -1) >= 0], dtype=np.int64)
+    sprung_rows = np.isin(ia, att_z)
+    Ta_ax_pinv = np.linalg.pinv(sm.Ta[ia]) if (skick is not None and sprung_rows.any()) \
+        else None
     for p in range(P):
         b = bit.with_stiffness(kc[p])
         pr = par[p]
@@ -559,22 +595,34 @@ def simulate(sm: SimModel, bit: PDCBit | RollerConeBit, speed_rad_s, *,
         pr[FK.P_SURFMEM] = 1.0 if surface == "memory" else 0.0
         pr[FK.P_E0SCALE] = e0[p] if lat is not None else 0.0
         pr[FK.P_SINA] = math.sin(alpha[p]) if lat is not None else 0.0
+        pr[FK.P_TJUDGE] = judge[p]
         pr[FK.P_BIT:FK.P_BIT + NBIT] = (b.kernel_parameters() if pdc else
                                         b.kernel_parameters(W0[p], w_d[p]))
         f = model.static_forces(W0[p], gravity)
         ca[p] = sm.Ma_inv @ (sm.Ta.T @ f)
         a_incl = alpha[p] if lat is not None else 0.0
         if initial == "steady":
-            ss = steady_state(sm, b, w_d[p], W0[p], a_incl, gravity)
+            b_pre = b if kc_pre[p] == kc[p] else bit.with_stiffness(kc_pre[p])
+            ss = steady_state(sm, b_pre, w_d[p], w0_pre[p], a_incl, gravity)
             eta = ss["eta"]
             v = ss["rop_m_per_s"]
             if model.spec.hook_stiffness > 0:
                 hook[p] = hook_row * model.spec.hook_stiffness * v
-            s0[p, :rA] = eta
-            s0[p, rA:2 * rA] = (v + kick[p]) * sm.rigid_axial + rkick[p] * sm.unit_rotation
-            pr[FK.P_TH0] = -float(sm.btor @ eta)
             hist0[p] = (float(sm.bax @ eta), v, 0.0, w_d[p])
+            if d_step[p]:  # deeper than the surface the previous blade left (lumped rule)
+                eta = eta + d_step[p] * ss["depth_of_cut_m"] / bit.n_blades * sm.rigid_axial
+            s0[p, :rA] = eta
+            vel = (v + kick[p]) * sm.rigid_axial
+            if Ta_ax_pinv is not None:
+                phys = np.where(sprung_rows, v + skick[p], v + kick[p])
+                vel = Ta_ax_pinv @ phys
+            s0[p, rA:2 * rA] = vel + rkick[p] * sm.unit_rotation
+            pr[FK.P_TH0] = -float(sm.btor @ eta)
         else:  # at rest on a flat bottom carrying W_0, top drive ramped from rest
+            if d_step[p] or kc_pre[p] != kc[p] or w0_pre[p] != W0[p] or \
+                    (skick is not None and skick[p]):
+                raise ValueError("depth_of_cut_step, prior_*, sprung_kick_m_per_s: only with "
+                                 "initial='steady'")
             F = sm.Ta.T @ f - W0[p] * sm.bax
             eta = np.linalg.lstsq(sm.Ka, F, rcond=None)[0]
             eta = eta - (sm.bax @ eta) * sm.rigid_axial
@@ -593,15 +641,8 @@ def simulate(sm: SimModel, bit: PDCBit | RollerConeBit, speed_rad_s, *,
     if dt is None:
         dt = default_step(sm, float(kc.max()), lat.contact_stiffness if lat else None,
                           h_lambda=h_lambda)
-    if not (dt > 0 and math.isfinite(dt)):
-        raise ValueError(f"dt: must be a positive step [s], got {dt}")
-    n_steps = int(round(t_end / dt))
-    win = min(5.0, 0.5 * t_end) if window_s is None else float(window_s)
-    if not 0 < win <= t_end:
-        raise ValueError(f"window_s: must be in (0, t_end], got {win}")
-    k_window = max(0, n_steps - int(round(win / dt)))
-    rec_every = 1 if record_dt is None else max(1, int(round(record_dt / dt)))
-    n_rec = n_steps // rec_every + 1 if record else 0
+    n_steps, k_window, rec_every, n_rec, win = time_grid(t_end, dt, window_s, record_dt,
+                                                          record)
     if record_nodes is None:
         nodes = np.array([0, model.node_at(0.5 * model.spec.bha_length)], dtype=np.int64)
     else:
@@ -726,51 +767,21 @@ def simulated_onset_rpm(sm: SimModel, bit: PDCBit, k_c, lo_rpm, hi_rpm, *, stati
     """
     k = np.atleast_1d(np.asarray(k_c, float))
     W0 = np.broadcast_to(np.asarray(static_load, float), k.shape).copy()
-    lo = np.broadcast_to(np.asarray(lo_rpm, float), k.shape).copy()
-    hi = np.broadcast_to(np.asarray(hi_rpm, float), k.shape).copy()
-    if not np.all((0 < lo) & (lo < hi)):
-        raise ValueError("lo_rpm, hi_rpm: need 0 < lo < hi for every stiffness")
-    if per_round < 1:
-        raise ValueError(f"per_round: must be >= 1, got {per_round}")
-    if not tol_rpm > 0:
-        raise ValueError(f"tol_rpm: must be > 0, got {tol_rpm}")
-    C = k.size
+    lo = np.broadcast_to(np.asarray(lo_rpm, float), k.shape)
+    hi = np.broadcast_to(np.asarray(hi_rpm, float), k.shape)
     runs = 0
-    if dt is None:
+    if dt is None:   # one step for every round: each run's result is independent of the batch
         dt = default_step(sm, float(k.max()), h_lambda=h_lambda)
 
-    def stable(speeds):
+    def stable(rows, speeds):
         nonlocal runs
         S = speeds.shape[1]
-        r = simulate(sm, bit, rpm_to_rad_s(speeds.ravel()), static_load=np.repeat(W0, S),
-                     formation_stiffness=np.repeat(k, S),
+        r = simulate(sm, bit, rpm_to_rad_s(speeds.ravel()), static_load=np.repeat(W0[rows], S),
+                     formation_stiffness=np.repeat(k[rows], S),
                      perturbation_m_per_s=perturbation_m_per_s, t_end=t_end,
                      window_s=t_end - settle_s, record=False, dt=dt)
-        runs += C * S
-        return _stable(r, perturbation_m_per_s).reshape(C, S)
+        runs += speeds.size
+        return _stable(r, perturbation_m_per_s).reshape(rows.size, S)
 
-    ends = stable(np.stack([lo, hi], axis=1))
-    ok = ~ends[:, 0] & ends[:, 1]
-    rounds = 0
-    while np.any(ok & (hi - lo > tol_rpm)):
-        act = ok & (hi - lo > tol_rpm)
-        idx = np.flatnonzero(act)
-        frac = np.arange(1, per_round + 1) / (per_round + 1)
-        grid = lo[idx, None] + (hi - lo)[idx, None] * frac[None, :]
-        # simulate only the active brackets
-        kk, ww = k[idx], W0[idx]
-        r = simulate(sm, bit, rpm_to_rad_s(grid.ravel()),
-                     static_load=np.repeat(ww, per_round),
-                     formation_stiffness=np.repeat(kk, per_round),
-                     perturbation_m_per_s=perturbation_m_per_s, t_end=t_end,
-                     window_s=t_end - settle_s, record=False, dt=dt)
-        runs += grid.size
-        st = _stable(r, perturbation_m_per_s).reshape(idx.size, per_round)
-        rounds += 1
-        unst = ~st
-        j = np.where(unst.any(axis=1), per_round - 1 - np.argmax(unst[:, ::-1], axis=1), -1)
-        ext = np.concatenate([lo[idx, None], grid, hi[idx, None]], axis=1)
-        lo[idx] = np.take_along_axis(ext, (j + 1)[:, None], 1)[:, 0]
-        hi[idx] = np.take_along_axis(ext, (j + 2)[:, None], 1)[:, 0]
-    onset = np.where(ok, 0.5 * (lo + hi), np.nan)
+    onset, lo, hi, ok, rounds = bisect_onset(stable, lo, hi, per_round, tol_rpm)
     return OnsetResult(k, W0, onset, lo, hi, ok, rounds, runs)

@@ -191,6 +191,26 @@ def steady_state(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s: float,
     return out
 
 
+def time_grid(t_end: float, dt: float, window_s: float | None, record_dt: float | None,
+              record: bool) -> tuple[int, int, int, int, float]:
+    """Steps of a fixed-step run: ``(n_steps, k_window, rec_every, n_rec, window [s])``.
+
+    ``t_end`` [s] in steps of ``dt`` [s]; the metric window is the last ``window_s`` [s]
+    (default min(5 s, t_end / 2)) starting at step ``k_window``; histories every ``record_dt``
+    [s] (default every step), ``n_rec`` samples (0 without ``record``). Shared by the lumped and
+    the FEM simulators."""
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"dt: must be a positive step [s], got {dt}")
+    n_steps = int(round(t_end / dt))
+    win = min(5.0, 0.5 * t_end) if window_s is None else float(window_s)
+    if not 0 < win <= t_end:
+        raise ValueError(f"window_s: must be in (0, t_end], got {win}")
+    k_window = max(0, n_steps - int(round(win / dt)))
+    rec_every = 1 if record_dt is None else max(1, int(round(record_dt / dt)))
+    n_rec = n_steps // rec_every + 1 if record else 0
+    return n_steps, k_window, rec_every, n_rec, win
+
+
 def default_step(natural_frequency_max: float, dt_max: float = 2e-3,
                  h_omega: float = 0.25) -> float:
     """Step [s]: ``min(dt_max, h_omega / w_max)``. RK4 is stable to h w = 2.8 and its phase
@@ -366,15 +386,8 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
             rel_kick[p], rot_kick[p], d_step[p], kc_pre[p], w0_pre[p], v_app[p])
     if dt is None:
         dt = default_step(float(np.max(w_fast)))
-    if not (dt > 0 and math.isfinite(dt)):
-        raise ValueError(f"dt: must be a positive step [s], got {dt}")
-    n_steps = int(round(t_end / dt))
-    win = min(5.0, 0.5 * t_end) if window_s is None else float(window_s)
-    if not 0 < win <= t_end:
-        raise ValueError(f"window_s: must be in (0, t_end], got {win}")
-    k_window = max(0, n_steps - int(round(win / dt)))
-    rec_every = 1 if record_dt is None else max(1, int(round(record_dt / dt)))
-    n_rec = n_steps // rec_every + 1 if record else 0
+    n_steps, k_window, rec_every, n_rec, win = time_grid(t_end, dt, window_s, record_dt,
+                                                          record)
     rec_bytes = 8.0 * P * (K.NREC0 + M) * n_rec
     if rec_bytes > 2e9:
         raise ValueError(f"record: the histories would take {rec_bytes / 1e9:.1f} GB; pass "

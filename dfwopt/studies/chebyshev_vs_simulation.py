@@ -50,6 +50,7 @@ import numpy as np  # noqa: E402
 from .. import dde  # noqa: E402
 from ..drillstring.linear import delay_models, onset_speed_rpm  # noqa: E402
 from ..drillstring.params import BHA, PPMD, PDCBit, rad_s_to_rpm, rpm_to_rad_s  # noqa: E402
+from ..drillstring.onset import bisect_onset  # noqa: E402
 from ..drillstring.sim import simulate  # noqa: E402
 from ..recording import atomic_write, csv_text, save_figure, subplots  # noqa: E402
 from . import grid, study_params  # noqa: E402
@@ -225,48 +226,31 @@ def simulated_onset_rpm(bha: BHA, bit: PDCBit, k_c, lo_rpm, hi_rpm, *,
         is the speed above which the tested speeds are stable.
     """
     k = np.atleast_1d(np.asarray(k_c, float))
-    lo = np.broadcast_to(np.asarray(lo_rpm, float), k.shape).copy()
-    hi = np.broadcast_to(np.asarray(hi_rpm, float), k.shape).copy()
-    if not np.all((0 < lo) & (lo < hi)):
-        raise ValueError("lo_rpm, hi_rpm: need 0 < lo < hi for every stiffness")
-    if per_round < 1:
-        raise ValueError(f"per_round: must be >= 1, got {per_round}")
-    if not tol_rpm > 0:
-        raise ValueError(f"tol_rpm: must be > 0, got {tol_rpm}")
+    lo = np.broadcast_to(np.asarray(lo_rpm, float), k.shape)
+    hi = np.broadcast_to(np.asarray(hi_rpm, float), k.shape)
     C = k.size
     runs = 0
+    mid = 0.5 * (lo + hi)
 
-    def stable(speeds_rpm):                                   # (C, S) -> (C, S) bool
+    def stable(rows, speeds_rpm):                             # (n, S) -> (n, S) bool
+        # every stiffness is simulated in every round (the open brackets at their grid, the
+        # closed ones at a filler speed): the step follows from the batch's k_c, so keeping the
+        # batch whole keeps every run's step, and its result, independent of the others
         nonlocal runs
         S = speeds_rpm.shape[1]
-        r = simulate(bha, bit, rpm_to_rad_s(speeds_rpm.ravel()),
+        full = np.repeat(mid[:, None], S, axis=1)
+        full[rows] = speeds_rpm
+        r = simulate(bha, bit, rpm_to_rad_s(full.ravel()),
                      formation_stiffness=np.repeat(k, S), ppmd=ppmd,
                      perturbation_m_per_s=perturbation_m_per_s, t_end=t_end,
                      window_s=t_end - settle_s, record=False)
         runs += C * S
         m = r.metrics
         amp = m.axial_velocity_amplitude_mm_per_s * 1e-3
-        return ((amp < perturbation_m_per_s) & (m.amplitude_growth <= 1.0)
-                & ~r.diverged).reshape(C, S)
+        ok = (amp < perturbation_m_per_s) & (m.amplitude_growth <= 1.0) & ~r.diverged
+        return ok.reshape(C, S)[rows]
 
-    ends = stable(np.stack([lo, hi], axis=1))
-    ok = ~ends[:, 0] & ends[:, 1]
-    rounds = 0
-    while np.any(ok & (hi - lo > tol_rpm)):
-        frac = np.arange(1, per_round + 1) / (per_round + 1)
-        grid = lo[:, None] + (hi - lo)[:, None] * frac[None, :]
-        st = stable(grid)
-        rounds += 1
-        unst = ~st
-        # highest unstable grid speed j (-1: none): new bracket (grid[j], grid[j+1])
-        j = np.where(unst.any(axis=1), per_round - 1 - np.argmax(unst[:, ::-1], axis=1), -1)
-        ext = np.concatenate([lo[:, None], grid, hi[:, None]], axis=1)
-        new_lo = np.take_along_axis(ext, (j + 1)[:, None], 1)[:, 0]
-        new_hi = np.take_along_axis(ext, (j + 2)[:, None], 1)[:, 0]
-        act = ok & (hi - lo > tol_rpm)
-        lo = np.where(act, new_lo, lo)
-        hi = np.where(act, new_hi, hi)
-    onset = np.where(ok, 0.5 * (lo + hi), np.nan)
+    onset, lo, hi, ok, rounds = bisect_onset(stable, lo, hi, per_round, tol_rpm)
     return SimulatedOnset(k, onset, lo, hi, ok, rounds, runs)
 
 
