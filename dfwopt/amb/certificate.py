@@ -73,8 +73,6 @@ def certify_decay_rate(A: np.ndarray, alpha: float, *, check_tol: float = 0.5) -
         Strictness of the re-check: ``lambda_max(LMI) <= -check_tol`` and
         ``lambda_min(P_b) >= check_tol`` (the normalisation asks for -1 and 1).
     """
-    import cvxpy as cp
-
     A = np.asarray(A, dtype=float)
     if A.ndim != 2 or A.shape[0] != A.shape[1] or not np.all(np.isfinite(A)):
         raise ValueError("A must be a finite square matrix")
@@ -92,26 +90,11 @@ def certify_decay_rate(A: np.ndarray, alpha: float, *, check_tol: float = 0.5) -
     E = (Z.T @ A1 @ Z) * d2[None, :] / d2[:, None] - Ab
     e_norm = float(np.linalg.norm(E, 2))
     schur_residual = e_norm / max(float(np.linalg.norm(Ab, 2)), 1e-300)
-    P = cp.Variable((n, n), symmetric=True)
-    t = cp.Variable()
-    Ia = np.eye(n)
-    lmi = Ab.T @ P + P @ Ab + 2.0 * alpha * P
-    cons = [P >> Ia, 0.5 * (lmi + lmi.T) << -Ia, P << t * Ia]
-    prob = cp.Problem(cp.Minimize(t), cons)
-    t0 = time.perf_counter()
-    try:
-        with warnings.catch_warnings():  # cvxpy notes its SciPy canonicalisation backend
-            warnings.simplefilter("ignore", UserWarning)
-            prob.solve(solver=cp.CLARABEL)
-        status = str(prob.status)
-    except cp.error.SolverError as exc:
-        status = f"solver_error: {exc}"
-    dt = time.perf_counter() - t0
-    if P.value is None:
+    Pb, status, dt = _lmi(Ab, alpha)
+    if Pb is None:
         nan = float("nan")
         return Certificate(False, float(alpha), nan, nan, nan, nan, nan, n, status, dt,
                            schur_residual)
-    Pb = 0.5 * (P.value + P.value.T)
     L = Ab.T @ Pb + Pb @ Ab + 2.0 * alpha * Pb
     lmi_max = float(np.linalg.eigvalsh(0.5 * (L + L.T)).max())
     pe = np.linalg.eigvalsh(Pb)
