@@ -512,6 +512,27 @@ def _match_change(a: np.ndarray, b: np.ndarray) -> float:
     return float((d / np.maximum(1.0, np.abs(a))).max())
 
 
+def converge_in_N(eig, N0: int, N_max: int, n_tol: float):
+    """Raise the Chebyshev degree from ``N0`` in steps of 8 until the rightmost roots change by
+    at most ``n_tol`` (relative, root by root) between two degrees.
+
+    ``eig(N)`` returns the rightmost roots at degree N. Returns ``(roots, N, change,
+    converged)``: the roots at the last degree, that degree, the last change and whether it
+    met ``n_tol`` before ``N_max``."""
+    N = int(N0)
+    prev = eig(N)
+    ok, change = False, math.inf
+    while N + _N_STEP <= N_max:
+        N += _N_STEP
+        ev = eig(N)
+        change = max(_match_change(ev, prev), _match_change(prev, ev))
+        prev = ev
+        if change <= n_tol:
+            ok = True
+            break
+    return prev, N, change, ok
+
+
 def eigenvalues(A0, A1, tau, N: int | None = None, n_rigid: int = 0, *,
                 n_roots: int | None = None, rigid_modes=None, n_tol: float = 1e-8,
                 N_max: int = 160, return_info: bool = False):
@@ -572,18 +593,9 @@ def eigenvalues(A0, A1, tau, N: int | None = None, n_rigid: int = 0, *,
         ev = _eig_rightmost(a0, a1, t, N, R, k)[0]
         change, n_ok = math.nan, True
     else:
-        N = min(int(_choose_N(a0, a1, t)[0]), int(N_max))
-        prev = _eig_rightmost(a0, a1, t, N, R, k)[0]
-        n_ok, change = False, math.inf
-        while N + _N_STEP <= N_max:
-            N += _N_STEP
-            ev = _eig_rightmost(a0, a1, t, N, R, k)[0]
-            change = max(_match_change(ev, prev), _match_change(prev, ev))
-            prev = ev
-            if change <= n_tol:
-                n_ok = True
-                break
-        ev = prev
+        ev, N, change, n_ok = converge_in_N(
+            lambda n: _eig_rightmost(a0, a1, t, n, R, k)[0],
+            min(int(_choose_N(a0, a1, t)[0]), int(N_max)), N_max, n_tol)
     lam, res, conv, _ = _newton(ev, np.repeat(a0, len(ev), 0), np.repeat(a1, len(ev), 0),
                                 np.repeat(t, len(ev), 0), np.repeat(R, len(ev), 0))
     lam = np.where(conv, lam, ev)

@@ -76,8 +76,6 @@ from .params import PDCBit
 __all__ = ["FEMDelayModel", "BitTransfer", "StabilityChart", "bit_reduction", "pdc_model",
            "bit_transfer", "stability_chart", "onset_speed"]
 
-_N_STEP = 8
-
 
 def bit_reduction(model: FEMModel, n_modes: int | None = None, cutoff_hz: float | None = None,
                   method: str = "craig_bampton") -> ReducedModel:
@@ -261,18 +259,8 @@ class FEMDelayModel:
             ev = self._eig(int(N), k)
             N_used, change, n_ok = int(N), math.nan, True
         else:
-            N_used = min(self._N0(), N_max)
-            prev = self._eig(N_used, k)
-            n_ok, change = False, math.inf
-            while N_used + _N_STEP <= N_max:
-                N_used += _N_STEP
-                ev = self._eig(N_used, k)
-                change = max(_match_change(ev, prev), _match_change(prev, ev))
-                prev = ev
-                if change <= n_tol:
-                    n_ok = True
-                    break
-            ev = prev
+            ev, N_used, change, n_ok = dde.converge_in_N(
+                lambda n: self._eig(n, k), min(self._N0(), N_max), N_max, n_tol)
         lam, res, conv = self._refine(ev, k)
         ok = bool(n_ok and conv.all())
         if not ok:
@@ -320,11 +308,6 @@ class FEMDelayModel:
     def spectral_abscissa(self, **kwargs) -> float:
         """Largest real part [1/s] of the refined non-rigid roots (negative: stable)."""
         return float(self.eigenvalues(return_info=True, **kwargs).values.real.max())
-
-
-def _match_change(a, b) -> float:
-    d = np.abs(a[:, None] - b[None, :]).min(axis=1)
-    return float((d / np.maximum(1.0, np.abs(a))).max())
 
 
 def _lowrank_generator(A0, B, Ct, tau, N):
