@@ -194,6 +194,9 @@ def _cmd_worker(a) -> int:
     _check_storage(a.storage)
     if a.trials is not None and a.trials < 1:
         raise ProblemError("--trials", "trials", f"must be >= 1, got {a.trials}")
+    if a.trials is not None and a.study.startswith("ppmd-sim-"):
+        print("worker: --trials does not apply to a simulation-in-the-loop study (sequential); "
+              "following it to its end", file=sys.stderr)
     try:
         n = run_worker(a.study, a.storage, a.trials)
     except (ValueError, KeyError) as exc:   # no such study, or a study of another kind

@@ -14,6 +14,11 @@ Nothing here knows about drilling. A search is an optuna study whose trials are 
   same study; optuna's storage gives each trial a unique number. The problem that defines the
   objective is stored in the study's user attributes (:func:`open_study`, :func:`problem_of`), so
   a worker needs only the storage URL and the study name.
+* **Sequential searches** (the simulation-in-the-loop ones, whose next batch depends on the
+  last) store one trial per item of a batch (a probed mass, a phase) and run each batch with
+  :func:`claim_or_read`: a batch already stored is read back, one that another worker is running
+  is waited for, the rest is claimed under :func:`study_lock` (one worker per batch, so the
+  batched simulator call is the same as without workers) and evaluated.
 * **Progress** goes to stderr (tqdm: trials done, best value, ETA), never to stdout.
 """
 from __future__ import annotations
@@ -28,6 +33,7 @@ import signal
 import socket
 import sys
 import threading
+import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -40,7 +46,7 @@ from optuna.trial import TrialState
 __all__ = ["storage_url", "sqlite_url", "open_storage", "open_study", "problem_of", "n_done",
            "fail_orphans", "derived_seed", "run_trials", "quiet_optuna", "PROBLEM_ATTR",
            "hashed_study_name", "tpe_sampler", "nsga2_sampler", "masked_url", "require_pdc",
-           "trial_target"]
+           "trial_target", "worker_id", "study_lock", "claim_or_read", "load_worker_study"]
 
 PROBLEM_ATTR = "dfwopt_problem"
 _WORKER_ATTR = "dfwopt_worker"
@@ -157,8 +163,12 @@ def n_done(study: optuna.Study) -> int:
     return len(study.get_trials(deepcopy=False, states=_DONE))
 
 
-def _worker_id() -> str:
+def worker_id() -> str:
+    """``HOST:PID`` of this process, kept in the ``dfwopt_worker`` attribute of its trials."""
     return f"{socket.gethostname()}:{os.getpid()}"
+
+
+_worker_id = worker_id
 
 
 def _pid_alive(pid: int) -> bool:
@@ -395,3 +405,131 @@ def trial_target(n_trials: int, quick: bool, *, divisor: int, least: int) -> int
     """Trials a search runs: ``n_trials``, or with ``quick`` ``max(least, n_trials // divisor)``
     (each stage states its ``divisor`` and ``least``)."""
     return max(int(least), int(n_trials) // int(divisor)) if quick else int(n_trials)
+
+
+# ----------------------------------------------------------------------------- sequential batches
+@contextlib.contextmanager
+def study_lock(study: optuna.Study):
+    """A lock on ``study`` shared by every process that uses its storage: a PostgreSQL advisory
+    lock (released by the server when the holder's connection dies), a file lock beside a SQLite
+    database (one host), a process-local lock for an in-memory storage."""
+    storage = getattr(study._storage, "_backend", study._storage)
+    engine = getattr(storage, "engine", None)
+    key = int.from_bytes(hashlib.sha1(f"dfwopt:{study.study_name}".encode()).digest()[:8],
+                         "big", signed=True)
+    if engine is not None and engine.dialect.name == "postgresql":
+        with engine.connect() as conn:
+            conn.execute(sqlalchemy.text("SELECT pg_advisory_lock(:k)"), {"k": key})
+            conn.commit()
+            try:
+                yield
+            finally:
+                conn.execute(sqlalchemy.text("SELECT pg_advisory_unlock(:k)"), {"k": key})
+                conn.commit()
+        return
+    db = engine.url.database if engine is not None and engine.dialect.name == "sqlite" else None
+    if db and db != ":memory:":
+        import fcntl
+        with open(f"{db}.lock-{key & 0xFFFFFFFF:08x}", "a") as fh:
+            fcntl.flock(fh, fcntl.LOCK_EX)
+            try:
+                yield
+            finally:
+                fcntl.flock(fh, fcntl.LOCK_UN)
+        return
+    with _LOCAL_LOCK:
+        yield
+
+
+_LOCAL_LOCK = threading.RLock()
+_CLAIM_VALUE_ATTR = "dfwopt_key"
+
+
+def _same(a: float, b: float) -> bool:
+    return a == b or abs(a - b) <= 1e-12 * max(abs(a), abs(b))
+
+
+def claim_or_read(study: optuna.Study, param: str, keys: Sequence[float],
+                  evaluate: Callable[[list[float]], Mapping[float, tuple[float, Mapping]]], *,
+                  distribution: optuna.distributions.BaseDistribution,
+                  poll_s: float = 0.5) -> tuple[list[dict], int]:
+    """One batch of a sequential search: one trial per key (the trial's parameter ``param``).
+
+    Returns ``(user attributes of each key's trial, in the order of keys; trials this call
+    told)``. Keys whose trials are COMPLETE are read back; while any key's trial is RUNNING (a
+    worker is evaluating the batch) this waits; otherwise the missing keys are claimed (one
+    trial each, under :func:`study_lock`: no two workers claim the same key) and the whole batch
+    is evaluated in one ``evaluate(keys) -> {key: (value, user_attrs)}`` call, so that a batch
+    is always evaluated as the search without workers evaluates it. A claimed trial is told
+    COMPLETE with its value and attributes, or FAILED when ``evaluate`` raises (it is then
+    claimed again). Trials RUNNING for a process of this host that is gone are failed first
+    (:func:`fail_orphans`); a worker killed on another host leaves its batch RUNNING, and
+    this waits for it (fail those trials by hand).
+    """
+    keys = [float(k) for k in keys]
+    me = _worker_id()
+    sampler = study.sampler
+    while True:
+        with study_lock(study):
+            fail_orphans(study)
+            by_key: dict[int, optuna.trial.FrozenTrial] = {}
+            running = False
+            for t in study.get_trials(deepcopy=False):
+                if t.state == TrialState.WAITING:        # enqueued by a process that died
+                    study._storage.set_trial_state_values(t._trial_id, TrialState.FAIL)
+                    continue
+                k = t.user_attrs.get(_CLAIM_VALUE_ATTR, t.params.get(param))
+                if k is None:
+                    continue
+                for i, key in enumerate(keys):
+                    if _same(float(k), key):
+                        if t.state == TrialState.COMPLETE:
+                            by_key[i] = t
+                        elif t.state == TrialState.RUNNING:
+                            running = True
+            missing = [i for i in range(len(keys)) if i not in by_key]
+            if not missing:
+                return [dict(by_key[i].user_attrs) for i in range(len(keys))], 0
+            claimed = []
+            if not running:
+                study.sampler = optuna.samplers.RandomSampler(seed=0)   # params are enqueued
+                try:
+                    for i in missing:
+                        study.enqueue_trial({param: keys[i]},
+                                            user_attrs={_CLAIM_VALUE_ATTR: keys[i],
+                                                        _WORKER_ATTR: me})
+                        t = study.ask({param: distribution})
+                        claimed.append((i, t))
+                finally:
+                    study.sampler = sampler
+        if running:
+            time.sleep(poll_s)
+            continue
+        try:
+            results = evaluate(keys)
+            for i, t in claimed:
+                value, attrs = results[keys[i]]
+                for a, v in attrs.items():
+                    t.set_user_attr(a, v)
+                study.tell(t, float(value))
+        except BaseException:
+            for _, t in claimed:
+                with contextlib.suppress(Exception):
+                    study.tell(t, state=TrialState.FAIL)
+            raise
+        out = [None] * len(keys)
+        for i, t in by_key.items():
+            out[i] = dict(t.user_attrs)
+        for i, t in claimed:
+            out[i] = dict(study._storage.get_trial(t._trial_id).user_attrs)
+        return out, len(claimed)
+
+
+def load_worker_study(study: str, storage: str) -> optuna.Study:
+    """Load study ``study`` from ``storage`` for a worker (ValueError when there is none)."""
+    st = open_storage(storage)
+    try:
+        return optuna.load_study(study_name=study, storage=st)
+    except KeyError:
+        raise ValueError(f"study {study!r}: no such study in {masked_url(storage)} (a worker "
+                         "joins a study that `dfwopt solve --storage URL` created)") from None

@@ -6,6 +6,7 @@ import os
 import pwd
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -234,3 +235,235 @@ def test_two_ppmd_workers_share_one_postgres_study(postgres_url):
     assert sorted(t.number for t in trials) == list(range(2 * n_each))   # no duplicates
     owners = {t.user_attrs["dfwopt_worker"] for t in trials}
     assert len(owners) == 2                                        # both workers contributed
+
+
+# ----------------------------------------------------------------------------- sequential batches
+def test_claim_or_read_evaluates_a_batch_once_and_reads_it_back(tmp_path):
+    url = search.sqlite_url(tmp_path / "c.db")
+    s = _study(url, name="seq")
+    calls = []
+
+    def evaluate(keys):
+        calls.append(list(keys))
+        return {k: (k, {"square": k * k}) for k in keys}
+
+    dist = FloatDistribution(0.0, 10.0)
+    recs, told = search.claim_or_read(s, "k", [1.0, 2.0, 3.0], evaluate, distribution=dist)
+    assert told == 3 and [r["square"] for r in recs] == [1.0, 4.0, 9.0]
+    again = _study(url, name="seq")                     # a resumed run, another process
+    recs2, told2 = search.claim_or_read(again, "k", [2.0, 3.0, 1.0], evaluate, distribution=dist)
+    assert told2 == 0 and [r["square"] for r in recs2] == [4.0, 9.0, 1.0]
+    assert calls == [[1.0, 2.0, 3.0]]
+    trials = again.get_trials()
+    assert [t.state for t in trials] == [TrialState.COMPLETE] * 3
+    assert sorted(t.params["k"] for t in trials) == [1.0, 2.0, 3.0]
+
+
+# the quick settings of the simulation-in-the-loop lightest-PPMD search in these tests: a 5 x 3
+# tuning grid, 2 masses a round, the mass to 10 % (at 105 rpm: 15.8 t in 7 simulator calls)
+QUICK_LIGHTEST = {"n_frequency": 5, "n_damping": 3, "per_round": 2, "fine_step": 1.1}
+
+
+def _min_mass_105():
+    from dfwopt import ppmd
+    from dfwopt.drillstring import Drilling
+    from dfwopt.drillstring.params import rpm_to_rad_s
+    spec = ppmd.PPMDSpec(kind="min_mass", speed=rpm_to_rad_s(105.0),
+                         formation_stiffness=134.4e6, margin=0.1, n_trials=30, n_verify=1)
+    return spec, Drilling()
+
+
+def test_lightest_search_in_a_study_matches_memory_and_a_rerun_reads_it(tmp_path):
+    """The simulation-in-the-loop search with its trials in storage: the same outcome as
+    without, one trial per probed mass, and a re-run simulates nothing."""
+    from dfwopt import ppmd
+    from dfwopt.drillstring import lightest
+    spec, drilling = _min_mass_105()
+    lin = ppmd.PPMD(mass=4678.2, stiffness=12.628e6, damping=43.117e3)  # the linear minimum
+    r = ppmd.ratios(drilling.bha, lin)
+    kw = dict(margin=0.1, start_mass_ratio=r["mass_ratio"],
+              start_tuning=(r["natural_frequency_rad_per_s"], r["damping_ratio"]),
+              natural_frequency_bounds=spec.natural_frequency,
+              damping_ratio_bounds=spec.damping_ratio, **QUICK_LIGHTEST)
+    point = (spec.speed, spec.formation_stiffness)
+    mem = lightest.lightest_verified_ppmd(drilling.bha, drilling.pdc, point, spec.verification,
+                                          **kw)
+    assert mem.design is not None
+    url = search.sqlite_url(tmp_path / "sim.db")
+    s = _study(url, name="lightest")
+    stored = lightest.lightest_verified_ppmd(drilling.bha, drilling.pdc, point,
+                                             spec.verification, study=s, **kw)
+    assert stored == mem
+    trials = s.get_trials()
+    masses = [t.params["mass_ratio"] for t in trials]
+    assert len(masses) == len(set(masses)) == len(mem.masses_probed_kg)
+    assert all(t.state == TrialState.COMPLETE for t in trials)
+    assert set(lightest.TRIAL_ATTRS) <= set(trials[0].user_attrs)
+    best = min((t for t in trials if t.user_attrs["passed"]), key=lambda t: t.value)
+    assert best.value * drilling.bha.mass == pytest.approx(mem.design.mass, rel=1e-12)
+    assert best.user_attrs["verdict"]["checks"]
+
+    def no_simulation(*a, **k):
+        raise AssertionError("a stored round was simulated again")
+    orig = lightest.run_scenarios
+    lightest.run_scenarios = no_simulation
+    try:
+        again = lightest.lightest_verified_ppmd(drilling.bha, drilling.pdc, point,
+                                                spec.verification, study=_study(url, "lightest"),
+                                                **kw)
+    finally:
+        lightest.run_scenarios = orig
+    assert again == mem and len(s.get_trials()) == len(trials)
+
+
+def test_robust_tuning_search_in_a_study_matches_memory_and_a_rerun_reads_it():
+    """The robust objective's simulation-in-the-loop step keeps its two steps (screen, verify)
+    as two trials; the outcome is the same as without a study, and a re-run simulates nothing."""
+    import numpy as np
+    from dfwopt.drillstring import Drilling, lightest
+    from dfwopt.drillstring.disturbances import VerificationSpec
+    from dfwopt.drillstring.params import rpm_to_rad_s
+    d = Drilling()
+    w = rpm_to_rad_s(140.0)
+    args = (d.bha, d.pdc, 0.15, [(w, 80e6), (w, 100e6)], [(w, 100e6), (w, 80e6)],
+            VerificationSpec())
+    kw = dict(margin=0.0, max_verify=3,
+              tunings=[(f, z) for f in np.geomspace(10, 80, 6) for z in (0.05, 0.1, 0.2, 0.4)])
+    mem = lightest.verified_tuning_over_envelope(*args, **kw)
+    assert mem.design is not None and mem.n_passed > 0
+    s = search.open_study("r", optuna.storages.InMemoryStorage(), directions=["minimize"],
+                          problem={})
+    assert lightest.verified_tuning_over_envelope(*args, study=s, **kw) == mem
+    assert sorted(t.params["phase"] for t in s.get_trials()) == [0.0, 1.0]
+    orig, lightest.run_scenarios = lightest.run_scenarios, None
+    try:
+        assert lightest.verified_tuning_over_envelope(*args, study=s, **kw) == mem
+    finally:
+        lightest.run_scenarios = orig
+    assert len(s.get_trials()) == 2
+
+
+def test_apmd_and_lateral_studies_take_workers(tmp_path):
+    """`dfwopt worker` joins the APMD and lateral searches (their problems are read from the
+    study): the trials it runs are stored beside the study's."""
+    from dfwopt import cli, load_problem
+    from dfwopt.amb.spec import AMBSpec
+    from dfwopt.apmd.search import open_apmd_study
+    from dfwopt.apmd.spec import APMDSpec
+    from dfwopt.drillstring import Drilling
+    from dfwopt.lateral import search as lsearch
+    url = search.sqlite_url(tmp_path / "w.db")
+    spec = APMDSpec(speed=120 * 3.141592653589793 / 30)
+    with search.quiet_optuna():
+        st, name, _ = open_apmd_study(spec, Drilling(), AMBSpec(), 132.0, 60.0, url)
+    assert name.startswith("apmd-")
+    assert cli.main(["worker", name, "--storage", url, "--trials", "3"]) == 0
+    done = optuna.load_study(study_name=name, storage=url).get_trials()
+    assert [t.state for t in done] == [TrialState.COMPLETE] * 3
+    # the worker's objective is the stage's (BHA mass, k_c and delay as the stage takes them)
+    from dfwopt.apmd.search import linear_objective
+    bit = Drilling().pdc
+    ref = linear_objective(spec, AMBSpec(), Drilling().bha.mass, bit.k_c, bit.delay(spec.speed),
+                           132.0, 60.0)([t.params for t in done])
+    assert [t.value for t in done] == [v[0][0] for v in ref]
+    prob = load_problem("lateral_granite")
+    lname = lsearch.study_name(prob.lateral, prob.drilling, 0, True)
+    with search.quiet_optuna():
+        ls = search.open_study(lname, search.open_storage(url),
+                               directions=["minimize", "minimize"],
+                               problem=lsearch._problem(prob.lateral, prob.drilling, 0, True))
+    ls.set_user_attr("dfwopt_target", 4)
+    assert cli.main(["worker", lname, "--storage", url, "--trials", "2"]) == 0
+    assert search.n_done(optuna.load_study(study_name=lname, storage=url)) == 2
+    assert cli.main(["worker", "nosuch-study", "--storage", url]) == 2
+    assert cli.main(["worker", "apmd-0000000000", "--storage", url]) == 2
+
+
+_CLAIMER = textwrap.dedent("""
+    import os, sys, time
+    from optuna.distributions import FloatDistribution
+    from dfwopt import search
+    url, where = sys.argv[1], sys.argv[2]
+    s = search.load_worker_study("race", url)
+    def evaluate(keys):
+        time.sleep(1.0)
+        return {k: (k, {"by": search.worker_id()}) for k in keys}
+    open(os.path.join(where, f"ready-{os.getpid()}"), "w").close()
+    while not os.path.exists(os.path.join(where, "go")):
+        time.sleep(0.005)
+    total = 0
+    for batch in ([1.0, 2.0], [3.0, 4.0], [5.0]):
+        _, told = search.claim_or_read(s, "k", batch, evaluate, poll_s=0.05,
+                                       distribution=FloatDistribution(0.0, 10.0))
+        total += told
+    print(total)
+""")
+
+
+@pytest.mark.postgres
+def test_concurrent_claims_evaluate_each_batch_once(postgres_url, tmp_path):
+    """Three processes claim the same batches at the same instant: each batch is evaluated by
+    exactly one of them (one trial per key, all COMPLETE) and read back by the others."""
+    _study(postgres_url, name="race")
+    procs = [subprocess.Popen([sys.executable, "-c", _CLAIMER, postgres_url, str(tmp_path)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(3)]
+    t0 = time.time()
+    while len(list(tmp_path.glob("ready-*"))) < 3 and time.time() - t0 < 120:
+        time.sleep(0.02)
+    (tmp_path / "go").touch()                           # all three claim at once
+    outs = [p.communicate(timeout=120) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0, 0], [o[1][-2000:] for o in outs]
+    assert sum(int(o[0]) for o in outs) == 5
+    s = optuna.load_study(study_name="race", storage=search.open_storage(postgres_url))
+    trials = s.get_trials()
+    assert sorted(t.params["k"] for t in trials) == [1.0, 2.0, 3.0, 4.0, 5.0]
+    assert all(t.state == TrialState.COMPLETE for t in trials)
+    by_batch = [{t.user_attrs["by"] for t in trials if t.params["k"] in b}
+                for b in ([1.0, 2.0], [3.0, 4.0])]
+    assert all(len(b) == 1 for b in by_batch)           # a batch is one worker's
+
+
+@pytest.mark.postgres
+def test_two_workers_share_one_simulation_in_the_loop_study(postgres_url):
+    """Two `dfwopt worker` processes on one simulation-in-the-loop study (the lightest verified
+    PPMD at 105 rpm, quick settings): every probed mass is one trial, none lost, none run twice;
+    then the stage reads the result from the storage (simulating no round again) and it is the
+    one a run without storage finds."""
+    from dfwopt import ppmd
+    from dfwopt.drillstring import lightest
+    from dfwopt.ppmd.search import create_simulation_study, min_mass_by_simulation
+    spec, drilling = _min_mass_105()
+    found = ppmd.search_ppmd(spec, drilling, storage=postgres_url, quick=True, progress=False)
+    name = create_simulation_study(spec, drilling, found, postgres_url, settings=QUICK_LIGHTEST)
+    assert name.startswith("ppmd-sim-min_mass-")
+    procs = [subprocess.Popen([sys.executable, "-m", "dfwopt", "worker", name, "--storage",
+                               postgres_url], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=600) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [o[1][-2000:] for o in outs]
+    told = [int(o[1].split("worker: ")[-1].split()[0]) for o in outs]
+    print("trials told by each worker:", told)
+    study = optuna.load_study(study_name=name, storage=search.open_storage(postgres_url))
+    trials = study.get_trials()
+    masses = [t.params["mass_ratio"] for t in trials]
+    assert all(t.state == TrialState.COMPLETE for t in trials)     # none failed or left over
+    assert len(masses) == len(set(masses)) == sum(told)           # none run twice or lost
+    assert {t.user_attrs["dfwopt_worker"] for t in trials} <= {
+        f"{socket.gethostname()}:{p.pid}" for p in procs}
+    assert any(t.user_attrs["passed"] for t in trials)
+
+    def no_simulation(*a, **k):
+        raise AssertionError("a stored round was simulated again")
+    orig = lightest.run_scenarios
+    lightest.run_scenarios = no_simulation
+    try:
+        stage = min_mass_by_simulation(spec, drilling, found, storage=postgres_url,
+                                       settings=QUICK_LIGHTEST)
+    finally:
+        lightest.run_scenarios = orig
+    assert len(study.get_trials()) == len(trials)
+    mem = min_mass_by_simulation(spec, drilling, found, settings=QUICK_LIGHTEST)
+    assert stage.candidates[0].ppmd == mem.candidates[0].ppmd
+    assert stage.candidates[0].ppmd.mass == pytest.approx(
+        min(t.value for t in trials if t.user_attrs["passed"]) * drilling.bha.mass, rel=1e-12)

@@ -19,7 +19,7 @@ from .result import APMDCandidate
 from .spec import APMDSpec
 
 __all__ = ["max_modules", "design_space", "linear_objective", "rank_trials", "search_apmd",
-           "open_apmd_study"]
+           "open_apmd_study", "objective_point", "run_worker"]
 
 #: quick: a fifth of the trials, at least 40
 _QUICK = dict(divisor=5, least=40)
@@ -113,12 +113,69 @@ def search_apmd(spec: APMDSpec, amb: AMBSpec, Mb: float, k_c: float, tau: float,
 
 def open_apmd_study(spec: APMDSpec, drilling, amb: AMBSpec, module_mass: float,
                     omega_d: float, storage_url: str, *, seed: int = 0, quick: bool = False):
-    """Create or resume the study of this problem; returns ``(study, name, n_trials)``."""
+    """Create or resume the study of this problem; returns ``(study, name, n_trials)``.
+
+    The problem (the sections, the module mass, the design disturbance's frequency) is stored in
+    the study, so that workers can join it (:func:`run_worker`, ``dfwopt worker``)."""
     problem = {"dfwopt": "apmd/1", "spec": to_plain(spec), "drilling": to_plain(drilling),
-               "amb_axial": to_plain(amb.axial), "module_mass": module_mass, "seed": seed,
+               "amb": to_plain(amb), "module_mass": module_mass, "seed": seed,
                "quick": quick, "omega_d": round(float(omega_d), 6)}
     problem["spec"].pop("n_trials")
     name = search.hashed_study_name("apmd", problem)
     st = search.open_study(name, search.open_storage(storage_url), directions=["minimize"],
                            sampler=search.tpe_sampler(seed), problem=problem)
-    return st, name, search.trial_target(spec.n_trials, quick, **_QUICK)
+    target = search.trial_target(spec.n_trials, quick, **_QUICK)
+    st.set_user_attr("dfwopt_target", target)
+    if _OMEGA_ATTR not in st.user_attrs:        # the exact value the objective uses
+        st.set_user_attr(_OMEGA_ATTR, float(omega_d))
+    return st, name, target
+
+
+_OMEGA_ATTR = "dfwopt_omega_d"
+
+
+def objective_point(spec: APMDSpec, drilling) -> tuple[float, float, float]:
+    """``(BHA mass [kg], k_c [N/m], delay [s])`` of the objective at the design point (as the
+    stage computes them)."""
+    bit = drilling.pdc if spec.formation_stiffness is None else \
+        drilling.pdc.with_stiffness(spec.formation_stiffness)
+    return drilling.bha.mass, bit.k_c, bit.delay(spec.speed)
+
+
+def run_worker(study: str, storage: str, n_trials: int | None = None, *,
+               seed: int | None = None, progress: bool = True) -> int:
+    """Join an apmd study as a worker (its problem is read from the study: a worker on another
+    machine needs only the storage URL and the study name); runs ``n_trials`` trials or, by
+    default, until the study holds its target; returns the trials this worker finished."""
+    import os
+
+    from ..drillstring.params import Drilling
+    from ..schema import build
+    with search.quiet_optuna():
+        s = search.load_worker_study(study, storage)
+        prob = search.problem_of(s)
+        if prob.get("dfwopt") != "apmd/1":
+            raise ValueError(f"study {study!r} is not a dfwopt apmd study")
+        where = f"<study {study}>"
+        spec = build(APMDSpec, _clean(prob["spec"]), where, "apmd")
+        drilling = build(Drilling, prob["drilling"], where, "drilling")
+        amb = build(AMBSpec, _clean(prob["amb"]), where, "amb")
+        Mb, k_c, tau = objective_point(spec, drilling)
+        m1 = float(prob["module_mass"])
+        omega_d = float(s.user_attrs.get(_OMEGA_ATTR, prob["omega_d"]))
+        s.sampler = search.tpe_sampler(seed if seed is not None else search.derived_seed(
+            prob["seed"], search.n_done(s), os.getpid()))
+        target = None if n_trials is not None else int(s.user_attrs.get("dfwopt_target", 0))
+        return search.run_trials(s, design_space(spec, max_modules(spec, Mb, m1)),
+                                 linear_objective(spec, amb, Mb, k_c, tau, m1, omega_d),
+                                 n_trials=n_trials, target=target, progress=progress,
+                                 desc=f"worker {study}")
+
+
+def _clean(v):
+    """A stored plain section without its None entries (the defaults, when rebuilt)."""
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items() if x is not None}
+    if isinstance(v, list):
+        return [_clean(x) for x in v]
+    return v

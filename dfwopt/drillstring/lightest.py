@@ -27,6 +27,15 @@ one, and that one) until it is narrower than ``fine_step``. The answer is the li
 a passing design, its bracket returned. Pass/fail is not monotone
 in the mass (a lucky tuning can pass below an unlucky heavier grid), so "lightest" is the
 lightest probed, stated with its bracket.
+
+**Storage and workers.** With a ``study`` (an optuna study, e.g. on PostgreSQL), every probed
+mass is one trial (parameter ``mass_ratio``; user attributes :data:`TRIAL_ATTRS`: its tunings'
+counts, passers and verdict) and every round one batch of :func:`dfwopt.search.claim_or_read`:
+a round already stored is read back (a re-run or the stage after its workers simulates nothing
+again), a round is evaluated whole by one worker (the verification's simulated time is the
+longest over its batch, so splitting a round would change verdicts), and each worker replays
+the same sequence of rounds, so the answer is the one found without a study.
+:func:`verified_tuning_over_envelope` keeps its two steps the same way.
 """
 from __future__ import annotations
 
@@ -44,7 +53,7 @@ from .params import BHA, PPMD, PDCBit
 from .verification import verdicts_of
 
 __all__ = ["LightestOutcome", "lightest_verified_ppmd", "EnvelopeOutcome",
-           "verified_tuning_over_envelope"]
+           "verified_tuning_over_envelope", "TRIAL_ATTRS"]
 
 #: Chebyshev degree of the linear filter (5x faster than the adaptive degree; on the 105 rpm
 #: grid its Newton-refined abscissas agree with the adaptive ones to 1e-14 1/s)
@@ -85,12 +94,21 @@ def lightest_verified_ppmd(bha: BHA, bit: PDCBit, point: tuple[float, float],
                            n_frequency: int = 17, n_damping: int = 8,
                            natural_frequency_bounds=(1e-3, np.inf),
                            damping_ratio_bounds=(1e-4, np.inf),
-                           linearise_delay: bool = False) -> LightestOutcome:
+                           linearise_delay: bool = False, study=None,
+                           poll_s: float = 0.5) -> LightestOutcome:
     """The lightest PPMD at ``point`` = (speed [rad/s], k_c [N/m]) whose linear abscissa is
     ``<= -margin`` and that passes ``spec``'s disturbance set (module docstring).
 
     ``start_mass_ratio`` and ``start_tuning`` (natural frequency [rad/s], damping ratio) are the
     linear minimum's; the tuning grid is centred on that tuning.
+
+    ``study``: an optuna study (:func:`dfwopt.ppmd.search.open_simulation_study`) that keeps one
+    trial per probed mass (parameter ``mass_ratio``, value the mass ratio, user attributes
+    :data:`TRIAL_ATTRS`); each round is one :func:`dfwopt.search.claim_or_read` batch, so a round
+    already stored is read back, not simulated again, and workers on the same study share the
+    rounds (one worker per round: the round's simulator calls are those of a run without a
+    study, and so is the result). ``poll_s``: how often a worker waiting for another worker's
+    round looks again [s].
     """
     spec = as_spec(spec)
     w, k_c = map(float, point)
@@ -105,13 +123,11 @@ def lightest_verified_ppmd(bha: BHA, bit: PDCBit, point: tuple[float, float],
     # plus the detuned variants that ride out a start-up most often near the onset: natural
     # frequency x1-1.3, damping ratio x1-3 (the old candidate ladder's tunings)
     Lw, Lz = np.meshgrid([1.0, 1.1, 1.2, 1.3], [1.0, 1.5, 2.0, 3.0], indexing="ij")
-    n_lin = n_sim = n_rounds = 0
-    probed: list[float] = []
+    count = {"lin": 0}
     optima = {start_mass_ratio: np.log(start_tuning)}
 
     def alpha1(mu, x):
-        nonlocal n_lin
-        n_lin += 1
+        count["lin"] += 1
         d = PPMD.from_ratios(bha.mass, mu, *np.exp(x))
         return float(linear.abscissa(bha, bit, [w], k_c=k_c, ppmd=[d], torsion=linearise_delay,
                                      linearise_delay=linearise_delay, N=FILTER_DEGREE)[0])
@@ -132,40 +148,87 @@ def lightest_verified_ppmd(bha: BHA, bit: PDCBit, point: tuple[float, float],
               & (Z >= damping_ratio_bounds[0]) & (Z <= damping_ratio_bounds[1]))
         return sorted(set(zip(W[ok], Z[ok])))
 
-    def round_(mus):
-        """Linear filter, screen, verify at these mass ratios: the passers per mass."""
-        nonlocal n_lin, n_sim, n_rounds
-        grids = [tuning_grid(mu) for mu in mus]
+    def evaluate(mus):
+        """Linear filter, screen, verify at these mass ratios: a record per mass (module
+        docstring; all masses in one linear call and at most two simulator calls)."""
+        grids, n_lin = [], []
+        for mu in mus:
+            c0 = count["lin"]
+            grids.append(tuning_grid(mu))
+            n_lin.append(count["lin"] - c0 + len(grids[-1]))
         owner = [j for j, g in enumerate(grids) for _ in g]
         designs = [PPMD.from_ratios(bha.mass, mu, wf, zf) for mu, g in zip(mus, grids)
                    for wf, zf in g]
+        tunings = [t for g in grids for t in g]
+        rec = [{"mass_ratio": float(mu), "optimum": [float(x) for x in optima[mu]],
+                "n_tunings": len(g), "n_linear": n, "n_linear_passed": 0, "n_screened": 0,
+                "n_screen_passed": 0, "n_passed": 0, "n_simulated": 0, "passers": [],
+                "verdict": None, "passed": False, "n_simulator_calls": 0}
+               for mu, g, n in zip(mus, grids, n_lin)]
         # the filter at a fixed Chebyshev degree (Newton-refined: the roots it finds are exact;
         # one it missed only lets a design through to the simulation, which judges it)
         a = linear.abscissa(bha, bit, np.full(len(designs), w), k_c=k_c, ppmd=designs,
                             torsion=linearise_delay, linearise_delay=linearise_delay,
                             N=FILTER_DEGREE)
-        n_lin += len(designs)
         keep = [i for i in range(len(designs)) if a[i] <= -margin]
+        calls = 0
+        for i in keep:
+            rec[owner[i]]["n_linear_passed"] += 1
+            rec[owner[i]]["n_screened"] += 1
+            rec[owner[i]]["n_simulated"] += 1
+        ok, passers = [], {}
+        if keep:
+            sr = run_scenarios(bha, bit, [designs[i] for i in keep], [(w, k_c)], screen_spec,
+                               abscissa=[float(a[i]) for i in keep], t_end=spec.min_duration)
+            calls += 1
+            ok = [keep[j] for j, v in enumerate(verdicts_of(sr, screen_spec)) if v.passed]
+        if ok:
+            full = run_scenarios(bha, bit, [designs[i] for i in ok], [(w, k_c)], spec,
+                                 abscissa=[float(a[i]) for i in ok])
+            calls += 1
+            for i, v in zip(ok, verdicts_of(full, spec)):
+                r = rec[owner[i]]
+                r["n_screen_passed"] += 1
+                r["n_simulated"] += len(scen)
+                if v.passed:
+                    passers.setdefault(owner[i], []).append((float(a[i]), tunings[i], v))
+        for j, lst in passers.items():
+            lst.sort(key=lambda t: t[0])     # per mass: the best linear margin first
+            rec[j].update(passers=[[float(t[1][0]), float(t[1][1]), t[0]] for t in lst],
+                          verdict=_verdict_plain(lst[0][2]), passed=True, n_passed=len(lst))
+        for r in rec:
+            r["n_simulator_calls"] = calls
+        return rec
+
+    n_sim = n_rounds = n_lin_total = 0
+    probed: list[float] = []
+
+    def round_(mus):
+        """The round's records (evaluated here, or read from / shared through ``study``); the
+        passers per mass, as the search reads them."""
+        nonlocal n_sim, n_rounds, n_lin_total
+        if study is None:
+            recs = evaluate(mus)
+        else:
+            from ..search import claim_or_read
+            from optuna.distributions import FloatDistribution
+            recs, _ = claim_or_read(
+                study, "mass_ratio", mus,
+                lambda keys: {float(mu): (float(mu), r) for mu, r in zip(keys, evaluate(keys))},
+                distribution=FloatDistribution(1e-9, 1e3, log=True), poll_s=poll_s)
+            for mu, r in zip(mus, recs):
+                optima.setdefault(mu, np.array(r["optimum"], float))
         probed.extend(m * bha.mass for m in mus)
-        if not keep:
-            return {}
-        sr = run_scenarios(bha, bit, [designs[i] for i in keep], [(w, k_c)], screen_spec,
-                           abscissa=[float(a[i]) for i in keep], t_end=spec.min_duration)
-        n_sim += len(keep)
-        n_rounds += 1
-        ok = [keep[j] for j, v in enumerate(verdicts_of(sr, screen_spec)) if v.passed]
-        if not ok:
-            return {}
-        full = run_scenarios(bha, bit, [designs[i] for i in ok], [(w, k_c)], spec,
-                             abscissa=[float(a[i]) for i in ok])
-        n_sim += len(ok) * len(scen)
-        n_rounds += 1
-        out: dict[int, list] = {}
-        for i, v in zip(ok, verdicts_of(full, spec)):
-            if v.passed:
-                out.setdefault(owner[i], []).append((designs[i], float(a[i]), v))
-        # per mass: the passing design with the best linear margin first
-        return {mus[j]: sorted(lst, key=lambda t: t[1]) for j, lst in out.items()}
+        n_sim += sum(r["n_simulated"] for r in recs)
+        n_rounds += recs[0]["n_simulator_calls"] if recs else 0
+        n_lin_total += sum(r["n_linear"] for r in recs)
+        out = {}
+        for mu, r in zip(mus, recs):
+            if r["passed"]:
+                v = _verdict_from(r["verdict"])
+                out[mu] = [(PPMD.from_ratios(bha.mass, mu, wf, zf), a, v if j == 0 else None)
+                           for j, (wf, zf, a) in enumerate(r["passers"])]
+        return out
 
     mu_fail = start_mass_ratio / coarse_step     # below the linear minimum nothing can pass
     mu = start_mass_ratio
@@ -180,7 +243,7 @@ def lightest_verified_ppmd(bha: BHA, bit: PDCBit, point: tuple[float, float],
         mu_fail = mus[-1]
         if mus[-1] >= max_mass_ratio:
             return LightestOutcome(None, math.nan, None, (mu_fail * bha.mass, math.nan),
-                                   n_lin, n_sim, n_rounds, tuple(probed))
+                                   n_lin_total, n_sim, n_rounds, tuple(probed))
         mu = mus[-1] * coarse_step
     best_mu = min(found)
     while best_mu / mu_fail > fine_step:         # refine: k-section of [fail, pass]
@@ -197,8 +260,38 @@ def lightest_verified_ppmd(bha: BHA, bit: PDCBit, point: tuple[float, float],
     d, _, v = found[best_mu][0]
     a = float(linear.abscissa(bha, bit, [w], k_c=k_c, ppmd=[d], torsion=linearise_delay,
                               linearise_delay=linearise_delay)[0])
-    return LightestOutcome(d, a, v, (mu_fail * bha.mass, best_mu * bha.mass), n_lin, n_sim,
-                           n_rounds, tuple(probed))
+    return LightestOutcome(d, a, v, (mu_fail * bha.mass, best_mu * bha.mass), n_lin_total,
+                           n_sim, n_rounds, tuple(probed))
+
+
+#: the user attributes of a probed mass's trial (:func:`lightest_verified_ppmd` with a study):
+#: its linear-optimal log tuning, the grid's size and how many tunings passed the linear filter,
+#: the screen and the whole set, the passers ``[natural frequency, damping ratio, abscissa]``
+#: (best linear margin first), the verdict of the first, the simulator runs and calls
+TRIAL_ATTRS = ("mass_ratio", "optimum", "n_tunings", "n_linear", "n_linear_passed",
+               "n_screened", "n_screen_passed", "n_passed", "n_simulated", "passers", "verdict",
+               "passed", "n_simulator_calls")
+
+
+def _num(x: float):
+    return float(x) if math.isfinite(x) else repr(float(x))
+
+
+def _verdict_plain(v: Verdict) -> dict:
+    """A verdict as JSON (non-finite values as their repr), rebuilt by :func:`_verdict_from`."""
+    return {"stage": v.stage, "candidate": v.candidate, "diverged": bool(v.diverged),
+            "note": v.note, "checks": [[c.name, _num(c.value), _num(c.limit), c.unit, c.sense,
+                                         c.scenario] for c in v.checks]}
+
+
+def _verdict_from(d: dict | None) -> Verdict | None:
+    if d is None:
+        return None
+    from ..verdict import Check
+    return Verdict(d["stage"], d["candidate"],
+                   tuple(Check(n, float(val), float(lim), u, sense, sc)
+                         for n, val, lim, u, sense, sc in d["checks"]),
+                   d["diverged"], d["note"])
 
 
 @dataclass(frozen=True)
@@ -216,44 +309,81 @@ class EnvelopeOutcome:
 def verified_tuning_over_envelope(bha: BHA, bit: PDCBit, mass_ratio: float,
                                   grid_points, verification_points, spec: VerificationSpec, *,
                                   margin: float, tunings, linearise_delay: bool = False,
-                                  max_verify: int = 24) -> EnvelopeOutcome:
+                                  max_verify: int = 24, study=None,
+                                  poll_s: float = 0.5) -> EnvelopeOutcome:
     """The robust objective with the simulation in the loop: of the PPMDs of ``mass_ratio`` with
     these ``tunings`` ((natural frequency [rad/s], damping ratio) pairs), those whose worst
     linear abscissa over ``grid_points`` is ``<= -margin`` are screened by the start-up at the
     verification point where bit-bounce is worst (lowest speed, hardest rock), then verified by
     the whole set at every verification point (the ``max_verify`` screen passers with the best
     linear worst case); each step one batched call. Returns the passing tuning with the best
-    linear worst case."""
+    linear worst case.
+
+    ``study``: an optuna study that keeps the two steps as two trials (parameter ``phase``: 0
+    the linear filter and the screen, 1 the verification; user attributes: the tunings' worst
+    abscissas, the screen's passers, the verified ones with the verdict of the best), read back
+    by a re-run and shared by workers (:func:`dfwopt.search.claim_or_read`).
+    """
     spec = as_spec(spec)
     pts = np.asarray(grid_points, float).reshape(-1, 2)
+    tunings = [(float(wf), float(zf)) for wf, zf in tunings]
     designs = [PPMD.from_ratios(bha.mass, mass_ratio, wf, zf) for wf, zf in tunings]
-    a = linear.abscissa(bha, bit, np.tile(pts[:, 0], len(designs)),
-                        k_c=np.tile(pts[:, 1], len(designs)),
-                        ppmd=[d for d in designs for _ in range(len(pts))],
-                        torsion=linearise_delay, linearise_delay=linearise_delay,
-                        N=FILTER_DEGREE).reshape(len(designs), len(pts)).max(axis=1)
-    keep = [i for i in range(len(designs)) if a[i] <= -margin]
-    n_sim = 0
-    if not keep:
-        return EnvelopeOutcome(None, math.nan, None, len(designs) * len(pts), 0, 0)
+    n_lin = len(designs) * len(pts)
     scen = spec.scenario_items()
     required = [(n, s) for n, s in scen if s.required]
     screen_name, screen = next(((n, s) for n, s in required if n == "startup"), required[0])
     screen_spec = replace(spec, scenarios=Scenarios(**{screen_name: screen}))
-    worst = min(verification_points, key=lambda p: (p[0], -p[1]))
-    sr = run_scenarios(bha, bit, [designs[i] for i in keep], [worst], screen_spec,
-                       abscissa=[float(a[i]) for i in keep], t_end=spec.min_duration)
-    n_sim += len(keep)
-    ok = [keep[j] for j, v in enumerate(verdicts_of(sr, screen_spec)) if v.passed]
-    ok = sorted(ok, key=lambda i: a[i])[:max_verify]
-    if not ok:
-        return EnvelopeOutcome(None, math.nan, None, len(designs) * len(pts), n_sim, 0)
-    full = run_scenarios(bha, bit, [designs[i] for i in ok], verification_points, spec,
-                         abscissa=[float(a[i]) for i in ok])
-    n_sim += len(ok) * len(scen) * len(verification_points)
-    passed = [(float(a[i]), designs[i], v) for i, v in zip(ok, verdicts_of(full, spec))
-              if v.passed]
-    if not passed:
-        return EnvelopeOutcome(None, math.nan, None, len(designs) * len(pts), n_sim, 0)
-    al, d, v = min(passed, key=lambda t: t[0])
-    return EnvelopeOutcome(d, al, v, len(designs) * len(pts), n_sim, len(passed))
+    vpoints = [tuple(map(float, p)) for p in verification_points]
+    worst = min(vpoints, key=lambda p: (p[0], -p[1]))
+
+    def phase0():
+        a = linear.abscissa(bha, bit, np.tile(pts[:, 0], len(designs)),
+                            k_c=np.tile(pts[:, 1], len(designs)),
+                            ppmd=[d for d in designs for _ in range(len(pts))],
+                            torsion=linearise_delay, linearise_delay=linearise_delay,
+                            N=FILTER_DEGREE).reshape(len(designs), len(pts)).max(axis=1)
+        keep = [i for i in range(len(designs)) if a[i] <= -margin]
+        ok = []
+        if keep:
+            sr = run_scenarios(bha, bit, [designs[i] for i in keep], [worst], screen_spec,
+                               abscissa=[float(a[i]) for i in keep], t_end=spec.min_duration)
+            ok = [keep[j] for j, v in enumerate(verdicts_of(sr, screen_spec)) if v.passed]
+        return {"phase": 0, "abscissa": [_num(x) for x in a], "kept": keep,
+                "screen_passed": ok, "n_simulated": len(keep)}
+
+    def phase1(r0):
+        a = [float(x) for x in r0["abscissa"]]
+        ok = sorted(r0["screen_passed"], key=lambda i: a[i])[:max_verify]
+        passed = []
+        if ok:
+            full = run_scenarios(bha, bit, [designs[i] for i in ok], vpoints, spec,
+                                 abscissa=[a[i] for i in ok])
+            passed = [(a[i], i, v) for i, v in zip(ok, verdicts_of(full, spec)) if v.passed]
+        best = min(passed, key=lambda t: t[0]) if passed else None
+        return {"phase": 1, "verified": ok, "passed": [i for _, i, _ in passed],
+                "best": None if best is None else best[1],
+                "verdict": None if best is None else _verdict_plain(best[2]),
+                "n_simulated": len(ok) * len(scen) * len(vpoints)}
+
+    def step(key, run):
+        if study is None:
+            return run()
+        from optuna.distributions import FloatDistribution
+        from ..search import claim_or_read
+        (r,), _ = claim_or_read(study, "phase", [key],
+                                lambda keys: {keys[0]: (float(key), run())},
+                                distribution=FloatDistribution(0.0, 1.0), poll_s=poll_s)
+        return r
+
+    r0 = step(0, phase0)
+    if not r0["kept"]:
+        return EnvelopeOutcome(None, math.nan, None, n_lin, 0, 0)
+    if not r0["screen_passed"]:
+        return EnvelopeOutcome(None, math.nan, None, n_lin, r0["n_simulated"], 0)
+    r1 = step(1, lambda: phase1(r0))
+    n_sim = r0["n_simulated"] + r1["n_simulated"]
+    if r1["best"] is None:
+        return EnvelopeOutcome(None, math.nan, None, n_lin, n_sim, 0)
+    i = r1["best"]
+    return EnvelopeOutcome(designs[i], float(r0["abscissa"][i]), _verdict_from(r1["verdict"]),
+                           n_lin, n_sim, len(r1["passed"]))

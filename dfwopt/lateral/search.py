@@ -227,9 +227,8 @@ def run_worker(study: str, storage: str, n_trials: int | None = None, *,
                seed: int | None = None, progress: bool = True) -> int:
     """Join a lateral study as a worker (its problem is read from the study); returns the
     trials this worker finished."""
-    st = search.open_storage(storage)
     with search.quiet_optuna():
-        s = optuna.load_study(study_name=study, storage=st)
+        s = search.load_worker_study(study, storage)
         prob = search.problem_of(s)
         if prob.get("dfwopt") != "lateral/1":
             raise ValueError(f"study {study!r} is not a dfwopt lateral study")

@@ -5,9 +5,13 @@ the same problem resumes the same study and workers can join it: :func:`run_work
 objective is :func:`linear_objective` (batched: every design of a batch at every operating point
 in one Chebyshev call); :func:`search_ppmd` runs the study and :func:`_rank` turns its trials
 into candidates for verification (min_mass: the bisection of :func:`min_mass_design`).
+The searches with the simulation in the loop (:func:`min_mass_by_simulation`,
+:func:`robust_by_simulation`) keep their trials in a study of their own in the same storage
+(``ppmd-sim-OBJECTIVE-HASH``, :func:`open_simulation_study`), which workers join too.
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 import sys
@@ -27,6 +31,7 @@ from .result import PPMDCandidate
 from .spec import PPMDSpec
 
 __all__ = ["study_name", "create_study", "search_ppmd", "run_worker", "min_mass_design",
+           "create_simulation_study", "open_simulation_study",
            "min_mass_by_simulation", "robust_by_simulation", "linear_objective", "SearchOutcome", "MASS_LADDER",
            "DISTINCT_LOG", "DETUNE"]
 
@@ -253,8 +258,65 @@ def search_ppmd(spec: PPMDSpec, drilling: Drilling, *, storage: str | None,
                          len(trials), ran)
 
 
-def min_mass_by_simulation(spec: PPMDSpec, drilling: Drilling,
-                           found: SearchOutcome) -> SearchOutcome:
+def _sim_problem(spec: PPMDSpec, drilling: Drilling, objective: str, point, start: dict,
+                 settings: dict) -> dict:
+    """JSON-able definition of a simulation-in-the-loop search (stored in its study; hashed for
+    its name): the section (with its disturbance set), the drilling section, the point(s), the
+    start (the linear search's design) and the search's settings."""
+    s = to_plain(spec)
+    for k in ("n_trials", "n_verify"):                   # effort, not the search
+        s.pop(k)
+    return json.loads(json.dumps(
+        {"dfwopt": "ppmd-sim/1", "objective": objective, "spec": s,
+         "drilling": to_plain(drilling), "point": point, "start": start,
+         "settings": settings}))
+
+
+def _lightest_kwargs(spec: PPMDSpec, settings: dict | None) -> dict:
+    kw = dict(max_mass_ratio=float(spec.mass_ratio[1]),
+              natural_frequency_bounds=[float(x) for x in spec.natural_frequency],
+              damping_ratio_bounds=[float(x) for x in spec.damping_ratio],
+              linearise_delay=bool(spec.linearise_delay))
+    return kw | dict(settings or {})
+
+
+def open_simulation_study(spec: PPMDSpec, drilling: Drilling, objective: str, point, start: dict,
+                          settings: dict, storage: str | None) -> optuna.Study:
+    """Create or resume the study of a simulation-in-the-loop search (``ppmd-sim-OBJECTIVE-
+    HASH``; in memory when ``storage`` is None). Workers join it with ``dfwopt worker``."""
+    problem = _sim_problem(spec, drilling, objective, point, start, settings)
+    name = search.hashed_study_name(f"ppmd-sim-{objective}", problem)
+    st = optuna.storages.InMemoryStorage() if storage is None else search.open_storage(storage)
+    with search.quiet_optuna():
+        return search.open_study(name, st, directions=["minimize"], problem=problem)
+
+
+def _min_mass_start(drilling: Drilling, found: SearchOutcome) -> dict:
+    r = ratios(drilling.bha, found.candidates[0].ppmd)
+    return {"mass_ratio": float(r["mass_ratio"]),
+            "tuning": [float(r["natural_frequency_rad_per_s"]), float(r["damping_ratio"])]}
+
+
+def create_simulation_study(spec: PPMDSpec, drilling: Drilling, found: SearchOutcome,
+                            storage: str, *, settings: dict | None = None) -> str | None:
+    """Create (or find) the study of :func:`min_mass_by_simulation` for a linear search's
+    outcome, without simulating; returns its name (None: ``spec`` has no such search: not
+    min_mass, torsional, or no PPMD needed). Workers (:func:`run_worker`) can then join it;
+    the stage with the same problem and storage reads what they stored. Whether the linear
+    minimum passes the set is not checked here (the stage checks it first)."""
+    lin = found.candidates[0]
+    if spec.kind != "min_mass" or spec.torsional or lin.ppmd is None:
+        return None
+    study = open_simulation_study(spec, drilling, "min_mass",
+                                  [float(x) for x in found.points[0]],
+                                  _min_mass_start(drilling, found),
+                                  _lightest_kwargs(spec, settings), storage)
+    return study.study_name
+
+
+def min_mass_by_simulation(spec: PPMDSpec, drilling: Drilling, found: SearchOutcome, *,
+                           storage: str | None = None, settings: dict | None = None,
+                           progress: bool = False) -> SearchOutcome:
     """min_mass with the simulation in the loop: the lightest PPMD that meets the linear margin
     AND passes ``[ppmd.verification]``'s disturbance set.
 
@@ -264,6 +326,11 @@ def min_mass_by_simulation(spec: PPMDSpec, drilling: Drilling,
     round in one simulator call) from that design's mass and tuning up. Candidates: the design
     found (verified), then the linear lightest (for the record: it failed). Torsional designs
     keep the linear candidates (the simulated search tunes the axial absorber only).
+
+    ``storage``: the search keeps one trial per probed mass in an optuna study there
+    (:func:`create_simulation_study`; None: in memory), so that a re-run reads the rounds
+    already done and ``dfwopt worker`` processes can share the rounds. ``settings``: keyword
+    arguments of ``lightest_verified_ppmd`` that override its defaults (tests: smaller grids).
     """
     from ..drillstring.lightest import lightest_verified_ppmd
     from ..drillstring.verification import verify_by_simulation
@@ -275,12 +342,19 @@ def min_mass_by_simulation(spec: PPMDSpec, drilling: Drilling,
     (v,) = verify_by_simulation(bha, bit, [lin.ppmd], [point], spec.verification)
     if v.passed:
         return replace(found, candidates=(lin,))
-    r = ratios(bha, lin.ppmd)
-    out = lightest_verified_ppmd(
-        bha, bit, point, spec.verification, margin=spec.margin, start_mass_ratio=r["mass_ratio"],
-        start_tuning=(r["natural_frequency_rad_per_s"], r["damping_ratio"]),
-        max_mass_ratio=spec.mass_ratio[1], natural_frequency_bounds=spec.natural_frequency,
-        damping_ratio_bounds=spec.damping_ratio, linearise_delay=spec.linearise_delay)
+    start = _min_mass_start(drilling, found)
+    kw = _lightest_kwargs(spec, settings)
+    study = None
+    if storage is not None:
+        study = open_simulation_study(spec, drilling, "min_mass", list(point), start, kw, storage)
+        if progress:
+            print(f"ppmd: simulation-in-the-loop study {study.study_name} in "
+                  f"{search.masked_url(storage)}; more workers can join with: dfwopt worker "
+                  f"{study.study_name} --storage URL", file=sys.stderr)
+    with search.quiet_optuna():
+        out = lightest_verified_ppmd(bha, bit, point, spec.verification, margin=spec.margin,
+                                     start_mass_ratio=start["mass_ratio"],
+                                     start_tuning=tuple(start["tuning"]), study=study, **kw)
     lin = replace(lin, source=lin.source + "; the linear minimum")
     if out.design is None:
         return replace(found, candidates=(lin,))
@@ -291,31 +365,57 @@ def min_mass_by_simulation(spec: PPMDSpec, drilling: Drilling,
     return replace(found, candidates=(sim, lin))
 
 
+def _robust_tunings(spec: PPMDSpec, w0: float, z0: float) -> list[tuple[float, float]]:
+    return [(w, z) for w in np.geomspace(0.5 * w0, 2.0 * w0, 21)
+            for z in np.geomspace(0.25 * z0, 4.0 * z0, 9)
+            if spec.natural_frequency[0] <= w <= spec.natural_frequency[1]
+            and spec.damping_ratio[0] <= z <= spec.damping_ratio[1]]
+
+
+def _robust_envelope(spec: PPMDSpec, drilling: Drilling, points, verification_points,
+                     start: dict, study, poll_s: float = 0.5):
+    from ..drillstring.lightest import verified_tuning_over_envelope
+    tunings = _robust_tunings(spec, *start["tuning"])
+    with search.quiet_optuna():
+        out = verified_tuning_over_envelope(
+            drilling.bha, drilling.pdc, spec.mass_budget_ratio, points, verification_points,
+            spec.verification, margin=spec.margin, tunings=tunings,
+            linearise_delay=spec.linearise_delay, study=study, poll_s=poll_s)
+    return out, len(tunings)
+
+
 def robust_by_simulation(spec: PPMDSpec, drilling: Drilling, found: SearchOutcome,
-                         verification_points) -> PPMDCandidate | None:
+                         verification_points, *, storage: str | None = None,
+                         progress: bool = False) -> PPMDCandidate | None:
     """robust with the simulation in the loop, when no linear candidate passed: the tunings of
     the budget mass on a grid around the linear optimum (natural frequency x0.5-2, damping
     ratio x0.25-4), filtered by the worst linear abscissa over the envelope grid, screened by
     the start-up and verified by ``[ppmd.verification]`` at the verification points
-    (:func:`dfwopt.drillstring.lightest.verified_tuning_over_envelope`). None: none passed."""
-    from ..drillstring.lightest import verified_tuning_over_envelope
+    (:func:`dfwopt.drillstring.lightest.verified_tuning_over_envelope`). None: none passed.
+    ``storage``: its two steps are kept as trials of an optuna study there (a re-run reads
+    them; ``dfwopt worker`` can join it), as for :func:`min_mass_by_simulation`."""
     best = found.candidates[0]
     if spec.kind != "robust" or spec.torsional or best.ppmd is None:
         return None
     r = ratios(drilling.bha, best.ppmd)
-    w0, z0 = r["natural_frequency_rad_per_s"], r["damping_ratio"]
-    tunings = [(w, z) for w in np.geomspace(0.5 * w0, 2.0 * w0, 21)
-               for z in np.geomspace(0.25 * z0, 4.0 * z0, 9)
-               if spec.natural_frequency[0] <= w <= spec.natural_frequency[1]
-               and spec.damping_ratio[0] <= z <= spec.damping_ratio[1]]
-    out = verified_tuning_over_envelope(drilling.bha, drilling.pdc, spec.mass_budget_ratio,
-                                        found.points, verification_points, spec.verification,
-                                        margin=spec.margin, tunings=tunings,
-                                        linearise_delay=spec.linearise_delay)
+    start = {"mass_ratio": float(spec.mass_budget_ratio),
+             "tuning": [float(r["natural_frequency_rad_per_s"]), float(r["damping_ratio"])]}
+    points = [[float(x) for x in p] for p in np.asarray(found.points)]
+    vpoints = [[float(x) for x in p] for p in verification_points]
+    study = None
+    if storage is not None:
+        study = open_simulation_study(spec, drilling, "robust",
+                                      {"grid": points, "verification": vpoints}, start, {},
+                                      storage)
+        if progress:
+            print(f"ppmd: simulation-in-the-loop study {study.study_name} in "
+                  f"{search.masked_url(storage)}; more workers can join with: dfwopt worker "
+                  f"{study.study_name} --storage URL", file=sys.stderr)
+    out, n = _robust_envelope(spec, drilling, points, vpoints, start, study)
     if out.design is None:
         return None
     return _candidate(spec, drilling, found.points, out.design,
-                      f"simulation in the loop: {out.n_passed} of {len(tunings)} tunings passed, "
+                      f"simulation in the loop: {out.n_passed} of {n} tunings passed, "
                       f"{out.n_simulated} runs")
 
 
@@ -470,7 +570,12 @@ def run_worker(study: str, storage: str, n_trials: int | None = None, *, seed: i
     """Join a ppmd study as a worker and run trials; return how many this worker finished.
 
     The study's problem (PPMD section, drilling section, seed) is read from its user attributes,
-    so a worker on another machine needs only the storage URL and the study name.
+    so a worker on another machine needs only the storage URL and the study name. Linear
+    searches (``ppmd-KIND-HASH``) run trials until the study holds its target (or ``n_trials``);
+    simulation-in-the-loop searches (``ppmd-sim-OBJECTIVE-HASH``: :func:`min_mass_by_simulation`,
+    :func:`robust_by_simulation`) are sequential, so a worker follows the search to its end,
+    taking each batch (a round of probed masses, a step) that no other worker holds and reading
+    those already stored; ``n_trials`` does not apply to them.
 
     Parameters
     ----------
@@ -484,15 +589,11 @@ def run_worker(study: str, storage: str, n_trials: int | None = None, *, seed: i
         Sampler seed; default one derived from the study's seed, the trials done and this
         process id (workers must not replay each other's trials).
     """
-    st = search.open_storage(storage)
     with search.quiet_optuna():
-        try:
-            s = optuna.load_study(study_name=study, storage=st)
-        except KeyError:
-            raise ValueError(f"study {study!r}: no such study in {search.masked_url(storage)} "
-                             "(a worker "
-                             "joins a study that `dfwopt solve --storage URL` created)") from None
+        s = search.load_worker_study(study, storage)
         prob = search.problem_of(s)
+        if prob.get("dfwopt") == "ppmd-sim/1":
+            return _run_simulation_worker(s, prob, progress)
         if prob.get("dfwopt") != "ppmd/1":
             raise ValueError(f"study {study!r} is not a dfwopt ppmd study")
         where = f"<study {study}>"
@@ -507,3 +608,29 @@ def run_worker(study: str, storage: str, n_trials: int | None = None, *, seed: i
                                  progress=progress,
                                  desc=f"worker {study}")
 
+
+def _run_simulation_worker(s: optuna.Study, prob: dict, progress: bool) -> int:
+    """Follow a simulation-in-the-loop search to its end (:func:`run_worker`); returns the
+    trials this process told."""
+    from ..drillstring.lightest import lightest_verified_ppmd
+    where = f"<study {s.study_name}>"
+    spec = build(PPMDSpec, prob["spec"], where, "ppmd")
+    drilling = build(Drilling, prob["drilling"], where, "drilling")
+    me = search.worker_id()
+    if progress:
+        print(f"worker: following simulation-in-the-loop study {s.study_name} "
+              f"({prob['objective']})", file=sys.stderr)
+    if prob["objective"] == "min_mass":
+        start = prob["start"]
+        lightest_verified_ppmd(drilling.bha, drilling.pdc, tuple(prob["point"]),
+                               spec.verification, margin=spec.margin,
+                               start_mass_ratio=start["mass_ratio"],
+                               start_tuning=tuple(start["tuning"]), study=s,
+                               **prob["settings"])
+    elif prob["objective"] == "robust":
+        _robust_envelope(spec, drilling, prob["point"]["grid"], prob["point"]["verification"],
+                         prob["start"], s)
+    else:
+        raise ValueError(f"study {s.study_name!r}: unknown objective {prob['objective']!r}")
+    return sum(t.user_attrs.get("dfwopt_worker") == me for t in s.get_trials(deepcopy=False)
+               if t.state == optuna.trial.TrialState.COMPLETE)

@@ -48,7 +48,8 @@ def run_ppmd_stage(spec: PPMDSpec, drilling: Drilling, *, out_dir: Path,
     """
     url = storage if storage is not None else search.sqlite_url(Path(out_dir) / "ppmd.db")
     found = search_ppmd(spec, drilling, storage=url, seed=seed, quick=quick, progress=progress)
-    found = min_mass_by_simulation(spec, drilling, found)   # min_mass: the simulation decides
+    found = min_mass_by_simulation(spec, drilling, found, storage=url,   # min_mass: the
+                                   progress=progress)                 # simulation decides
     cands = list(found.candidates[:spec.n_verify])
     vpoints = verification_points(spec, cands, found.points)
     cands = verify_ppmd_candidates(spec, drilling, cands, vpoints)
@@ -61,7 +62,8 @@ def run_ppmd_stage(spec: PPMDSpec, drilling: Drilling, *, out_dir: Path,
                                "seed universal")
     passed = [c for c in cands if c.verdict.passed]
     if not passed:                  # robust: no linear candidate rides the set out; search the
-        extra = robust_by_simulation(spec, drilling, found, vpoints)   # tuning by simulation
+        extra = robust_by_simulation(spec, drilling, found, vpoints,   # tuning by simulation
+                                     storage=url, progress=progress)
         if extra is not None:
             cands += verify_ppmd_candidates(spec, drilling, [extra], vpoints)
             passed = [c for c in cands if c.verdict.passed]
