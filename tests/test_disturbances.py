@@ -262,3 +262,123 @@ def test_robust_stage_searches_the_tuning_by_simulation_when_the_linear_candidat
     assert r.best.worst_abscissa <= -p.ppmd.margin
     assert r.best.ppmd.mass == pytest.approx(0.15 * p.drilling.bha.mass)
     assert not any(c.verdict.passed for c in r.candidates[:-1])
+
+
+# ------------------------------------------------- the drilling model (issue 11, item 5)
+def _fem_drilling(model="fem_bha", **fem_kw):
+    from dataclasses import replace as rp
+
+    from dfwopt.drillstring.params import Drilling
+    d = Drilling()
+    return rp(d, model=model, fem=rp(d.fem, **fem_kw))
+
+
+@pytest.mark.parametrize("table, key, words", [
+    ({"model": "fem"}, "drilling.model", "did you mean 'fem_bha'"),
+    ({"model": "FEM_BHA"}, "drilling.model", "must be one of"),
+    ({"model": "fem_bha", "fem": {"n_element": 8}}, "drilling.fem.n_element", "n_elements"),
+    ({"model": "fem_bha", "fem": {"ratio": -0.1}}, "drilling.fem.ratio", ">= 0"),
+    ({"model": "fem_bha", "fem": {"ppmd_depth": "3 kg"}}, "drilling.fem.ppmd_depth", ""),
+    ({"model": "fem_bha", "fem": {"drill_pipe": [{"outer_diameter": "5 in",
+                                                  "inner_diameter": "4 in",
+                                                  "length": "100 m"}]}},
+     "drilling.fem.drill_pipe", "fem_drillstring"),
+])
+def test_drilling_model_bad_values_name_the_key(table, key, words):
+    from dfwopt.drillstring.params import Drilling
+    with pytest.raises(ProblemError) as e:
+        build(Drilling, table, "f.toml", "drilling")
+    assert e.value.exit_code == 2 and e.value.key == key
+    assert words in e.value.reason
+
+
+def test_fem_defaults_are_consistent_with_the_lumped_bha():
+    """[drilling.fem] defaults: the collar has the lumped m_d and J, the FEM-BHA's top the
+    lumped K_T and C_T, the drillstring's pipe G J / L = K_T, and both are damped with the same
+    beta, referenced to the FEM-BHA's first flexible axial mode (4.83 Hz for Table 5.1)."""
+    from dfwopt.drillstring.disturbances import fem_ppmd_depth
+    from dfwopt.drillstring.params import Drilling, fem_model
+    d = build(Drilling, {"model": "fem_bha", "fem": {"n_elements": 8}}, "f.toml", "drilling")
+    bha = fem_model(d)
+    assert bha.total_mass == pytest.approx(87e3, rel=1e-9)
+    assert bha.polar_inertia == pytest.approx(415.0, rel=1e-9)
+    assert bha.spec.top.torsional_stiffness == 600.0 and bha.spec.top.torsional_damping == 500.0
+    assert bha.damping_reference_hz == pytest.approx(4.83, rel=0.01)     # 8 elements: 4.86
+    ds = fem_model(_fem_drilling("fem_drillstring", n_elements=8, n_pipe_elements=12))
+    assert ds.rayleigh[1] == pytest.approx(bha.rayleigh[1], rel=1e-12)
+    pipe = ds.spec.drill_pipe[0]
+    from dfwopt.timoshenko import section_properties
+    J = section_properties(pipe.outer_diameter, pipe.inner_diameter)[2]
+    assert pipe.shear_modulus * J / pipe.length == pytest.approx(600.0, rel=1e-9)
+    assert fem_ppmd_depth(d) == pytest.approx(0.5 * bha.spec.bha_length, rel=1e-12)
+
+
+def test_fem_verification_runs_the_scenarios_and_reports_what_it_cannot_run():
+    """model = fem_bha: the scenarios run on the FEM simulator (PPMD as an attachment), and
+    tag_bottom, which fem_sim cannot start yet, is a FAILED check naming the reason."""
+    d = _fem_drilling(n_elements=8)
+    sc = Scenarios(steady=SteadyKick(), depth_of_cut_step=DepthOfCutStep(),
+                   formation_change=FormationChange(), weight_step=WeightStep(),
+                   startup=Startup(), tag_bottom=TagBottom())
+    spec = VerificationSpec(scenarios=sc, min_duration=12.0, max_duration=12.0, window=3.0)
+    vs = verify_by_simulation(BHA0, PDC, [GOOD_16T, None], [(rpm_to_rad_s(150.0), 100e6)],
+                              spec, drilling=d, t_end=12.0)
+    for v in vs:
+        assert v.note.startswith("simulated on fem_bha")
+        assert not v.passed and not v.diverged
+        bad = [c for c in v.checks if not c.passed]
+        assert [c.scenario for c in bad] == ["tag_bottom"]
+        assert "not_simulated_on_fem_bha" in bad[0].name and "off-bottom start" in bad[0].name
+        ok = {c.scenario for c in v.checks if c.passed}
+        assert ok == {"steady", "depth_of_cut_step", "formation_change", "weight_step",
+                      "startup"}
+    runs = run_scenarios(BHA0, PDC, [GOOD_16T], [(rpm_to_rad_s(150.0), 100e6)], spec,
+                         drilling=d, t_end=6.0)
+    assert runs.model == "fem_bha" and runs.result.attachment_depth_m == pytest.approx(265.8,
+                                                                                       abs=0.1)
+    assert "PPMD attached 265.8 m above the bit" in vs[0].note and "PPMD" not in vs[1].note
+    # APMD proof masses: not on the FEM yet, reported, not skipped
+    pm = ProofMasses(np.array([100.0]), np.array([1e6]), np.array([1e3]))
+    (va,) = verify_by_simulation(BHA0, PDC, [pm], [(rpm_to_rad_s(150.0), 100e6)],
+                                 VerificationSpec(min_duration=6.0, max_duration=6.0,
+                                                  window=2.0), drilling=d, t_end=6.0)
+    assert not va.passed and all("actuator states" in c.name for c in va.checks)
+    with pytest.raises(ValueError, match="shock_absorber"):
+        from dfwopt.drillstring.params import ShockAbsorber
+        run_scenarios(BHA0, PDC, [None], [(W105, KC)], spec, drilling=d, t_end=6.0,
+                      shock_absorber=ShockAbsorber(stiffness=1e7, damping=1e4))
+
+
+def test_shipped_problem_copy_on_fem_bha_verifies_its_ppmd_candidates(tmp_path):
+    """A copy of flywheel_1kwh with model = "fem_bha" (quick: 16 elements, 20 s runs) verifies
+    the PPMD stage's candidates on the FEM: every verdict says so and holds every scenario's
+    checks at every verification point (the stage's search stays on the lumped model)."""
+    import dfwopt
+    from dfwopt.ppmd.result import PPMDCandidate
+    from dfwopt.ppmd.verification import verification_points, verify_ppmd_candidates
+    from dfwopt.problem import shipped_problems
+    text = shipped_problems()["flywheel_1kwh"].read_text()
+    assert 'model = "lumped"' in text
+    text = text.replace('model = "lumped"', 'model = "fem_bha"')
+    text = text.replace("n_elements = 32", "n_elements = 16")
+    text = text.replace('max_duration = "60 s"', 'max_duration = "20 s"')
+    f = tmp_path / "fem.toml"
+    f.write_text(text)
+    p = dfwopt.load_problem(f)
+    assert p.drilling.model == "fem_bha" and p.drilling.fem.n_elements == 16
+    shipped = PPMD(mass=13050.0, stiffness=4.2109e7, damping=3.4422e5)   # the stage's best
+    cands = [PPMDCandidate(shipped, -0.5, (rpm_to_rad_s(116.0), 120e6), "shipped"),
+             PPMDCandidate(None, 0.1, (rpm_to_rad_s(104.0), 120e6), "no ppmd")]
+    vp = verification_points(p.ppmd, cands, None)
+    out = verify_ppmd_candidates(p.ppmd, p.drilling, cands, vp)
+    S = len(p.ppmd.verification.scenario_items())
+    for c in out:
+        v = c.verdict
+        assert v.note.startswith("simulated on fem_bha")
+        assert {ch.scenario for ch in v.checks} == {n for n, _ in
+                                                   p.ppmd.verification.scenario_items()}
+        assert len(v.checks) >= len(vp) * S * len(LIMIT_NAMES)
+    assert out[0].verdict.passed, [c.describe() for c in out[0].verdict.checks if not c.passed]
+    # at 5 % structural damping the FEM-BHA holds even the bare BHA (the lumped model fails it
+    # at 104 rpm): the FEM verdict rests on the assumed damping (problem file, [drilling])
+    assert out[1].verdict.passed

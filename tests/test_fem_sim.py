@@ -273,3 +273,52 @@ def test_stabilisers_with_clearance_hold_the_string_off_the_wall():
     orbit = np.hypot(r.lateral_x[0, 0], r.lateral_y[0, 0])
     assert orbit.max() < 0.5 * clear
     assert orbit.max() > 3e-3                  # it did reach its stabiliser's clearance
+
+
+# ------------------------------------------------- verification inputs (issue 11, item 5)
+def test_off_bottom_time_counts_from_judge_time_to_the_end(sm_axial):
+    """The FEM kernel fills A_NOFFRUN (metrics.off_bottom_time_s) as the lumped kernel does:
+    off-bottom steps from ``judge_from_s`` to the end, not only in the window. Below the onset a
+    large kick ends in bit-bounce: time off bottom > 0, at least the window's share, and 0 when
+    judged from the end of the run; a steady run well above the onset never leaves bottom."""
+    w = rpm_to_rad_s(np.array([60.0, 60.0, 200.0]))
+    r = fem_sim.simulate(sm_axial, PDCBit(), w, perturbation_m_per_s=[2e-2, 2e-2, 1e-3],
+                         judge_from_s=[0.0, 8.0, 0.0], t_end=8.0, window_s=4.0, record=False)
+    assert not r.diverged.any()
+    m = r.metrics
+    assert m.off_bottom_fraction[0] > 0.0
+    assert m.off_bottom_time_s[0] >= m.off_bottom_fraction[0] * 4.0 - 2 * r.dt
+    assert m.off_bottom_time_s[0] <= 8.0 + r.dt
+    assert m.off_bottom_time_s[1] <= r.dt            # judged from the last step only
+    assert m.off_bottom_time_s[2] == 0.0
+    # start-up: judged from the end of the ramp by default
+    s = fem_sim.simulate(sm_axial, PDCBit(), w[:1], initial="startup", ramp_s=2.0, t_end=4.0,
+                         record=False)
+    assert np.isfinite(s.metrics.off_bottom_time_s).all()
+
+
+def test_scenario_inputs_start_where_they_say():
+    """depth_of_cut_step, prior k_c (formation change) and the sprung-mass kick on the FEM:
+    the depth of cut at t = 0 is (1 + f) d_ss, the prior formation's steady depth of cut acts
+    in the new one, and an attachment kick of -1 mm/s moves the centre of mass by
+    -1 mm/s x m_f / m_tot."""
+    from dfwopt.drillstring.params import PPMD
+    pp = PPMD.from_ratios(87e3, 0.15, 30.0, 0.3)
+    m = fem.assemble(fem.seed_bha_spec(n_elements=8,
+                                       attachments=(fem.Attachment.from_ppmd(265.8, pp),)))
+    sm = fem_sim.prepare(m, lateral=False)
+    w = rpm_to_rad_s(np.full(4, 140.0))
+    r = fem_sim.simulate(sm, PDCBit(), w, formation_stiffness=80e6, perturbation_m_per_s=0.0,
+                         sprung_kick_m_per_s=[0, 0, 0, -1e-3], depth_of_cut_step=[0, 0.5, 0, 0],
+                         prior_formation_stiffness=[80e6, 80e6, 120e6, 80e6], t_end=0.5,
+                         record_dt=1e-3)
+    d_ss = (100e3 - 0.15 * 5e-3 * 112e6) / (80e6 / 8)
+    assert r.depth_of_cut[0, 0] == pytest.approx(d_ss, rel=1e-9)
+    assert r.depth_of_cut[1, 0] == pytest.approx(1.5 * d_ss, rel=1e-6)
+    assert r.depth_of_cut[2, 0] == pytest.approx((100e3 - 84e3) / (120e6 / 8), rel=1e-6)
+    v0 = r.axial_velocity[0, 0]
+    assert r.axial_velocity[3, 0] - v0 == pytest.approx(-1e-3 * pp.mass / m.total_mass,
+                                                        rel=1e-3)
+    with pytest.raises(ValueError, match="only with initial='steady'"):
+        fem_sim.simulate(sm, PDCBit(), w[:1], initial="startup", depth_of_cut_step=0.1,
+                         t_end=0.1)

@@ -41,13 +41,15 @@ from .. import bits
 from ._kernels import (STATUS_BLOWUP, STATUS_FAST, STATUS_OK, V_LIMIT,
                        _delayed_position, _drive_angle, A_VMAX, A_VMIN, A_WMAX, A_WMIN,
                        A_WSUM, A_NOFF, A_N, A_WOBMAX, A_TOBMAX, A_X0, A_X1, A_ACCMAX, A_VMAX1,
-                       A_VMIN1, A_VMAX2, A_VMIN2, NACC)
+                       A_VMIN1, A_VMAX2, A_VMIN2, A_NOFFRUN, NACC)
 
 LAT_LIMIT = 1.0  # m: a lateral displacement beyond this is a blow-up
 
 # --- per-run parameters par[p, i] ------------------------------------------------------------
-(P_WD, P_RAMP, P_TH0, P_SURFMEM, P_E0SCALE, P_SINA) = range(6)
-P_BIT = 6
+(P_WD, P_RAMP, P_TH0, P_SURFMEM, P_E0SCALE, P_SINA, P_TJUDGE) = range(7)
+# P_TJUDGE: time [s] from which off-bottom steps are also counted over the rest of the run
+# (A_NOFFRUN, the lumped kernel's accumulator: metrics.off_bottom_time_s)
+P_BIT = 7
 P_N = P_BIT + bits.B_N
 NPAR = P_BIT + bits.NBIT
 
@@ -359,6 +361,8 @@ def simulate_batch(par, state0, hist0, stuck0, L, dt, n_steps, k_window, rec_eve
                     Hv[ih] = out[10]
                 Hp[ih] = phib
                 Hw[ih] = wb if wb > 0.0 else 0.0
+                if t >= pr[P_TJUDGE]:
+                    acc[p, A_NOFFRUN] += 1.0 - out[3]
                 xc = _dot(com, s, 0, rA)
                 vc = _dot(com, s, rA, rA)
                 vbit = _dot(bax, s, rA, rA)

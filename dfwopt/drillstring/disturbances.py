@@ -52,6 +52,27 @@ Without a ``scenarios`` table a stage uses its default set (:data:`DEFAULT_SCENA
 :func:`run_scenarios` simulates every candidate at every operating point under every scenario
 in ONE batched call of :func:`dfwopt.drillstring.sim.simulate`;
 :func:`dfwopt.drillstring.verification.verify_by_simulation` turns the runs into verdicts.
+
+On a finite-element model (``[drilling] model = "fem_bha"`` or ``"fem_drillstring"``, pass the
+:class:`~dfwopt.drillstring.params.Drilling` as ``drilling``) the same scenarios and limits run
+on :func:`dfwopt.drillstring.fem_sim.simulate` (axial-torsional, lateral off): each candidate's
+PPMD is an :class:`~dfwopt.drillstring.fem.Attachment` at ``[drilling.fem] ppmd_depth`` (default
+the collar's centre of mass), so each candidate is its own model, and its runs go in one batched
+call per initial condition (steady, start-up). What maps how:
+
+* ``steady`` / ``kick``: the whole string kicked by ``velocity`` (the lumped collar kick), every
+  attachment's own u_z by ``sprung_velocity``, the rigid spin by ``rotary_fraction``;
+* ``depth_of_cut_step``, ``formation_change``, ``weight_step``, ``startup``: as in the lumped
+  simulator (the same fem_sim inputs);
+* ``tag_bottom``: NOT on the FEM yet (fem_sim has no off-bottom start: the string hanging from
+  the hook with the bit spinning clear of the rock); every such run is reported as a failed
+  check naming the reason, never skipped;
+* APMD proof masses (:class:`~dfwopt.drillstring.sim.ProofMasses` with a loop): NOT on the FEM
+  yet (fem_sim has no actuator states); reported the same way.
+
+The metrics are fem_sim's in the lumped layout: the axial velocity amplitude and growth of the
+string's centre of mass (proof masses included; the lumped model's collar), the bit's speed for
+stick-slip; the simulated time follows the lumped linear abscissa of each candidate.
 """
 from __future__ import annotations
 
@@ -62,13 +83,14 @@ from typing import Sequence
 import numpy as np
 
 from ..schema import opt, q
+from .metrics import Metrics
 from .params import BHA, PPMD, PDCBit, RollerConeBit
 from .sim import ProofMasses, SimResult, simulate
 
 __all__ = ["VibrationThresholds", "VerificationSpec", "Scenarios", "Scenario", "SteadyKick",
            "LargeKick", "DepthOfCutStep", "Startup", "TagBottom", "FormationChange",
            "WeightStep", "DEFAULT_SCENARIOS", "ScenarioRuns", "run_scenarios", "LIMIT_NAMES",
-           "describe_scenarios"]
+           "describe_scenarios", "FEMRuns", "fem_ppmd_depth"]
 
 #: the pass criteria, by field name (the metric each bounds)
 LIMIT_NAMES = ("max_axial_velocity_amplitude", "max_stick_slip_severity",
@@ -315,7 +337,9 @@ def describe_scenarios(scenarios: Scenarios | Sequence[tuple[str, Scenario]]) ->
 @dataclass(frozen=True)
 class ScenarioRuns:
     """Every (candidate, operating point, scenario) run of one batch. Run index
-    ``(c * O + o) * S + s``; ``result`` the :class:`SimResult`."""
+    ``(c * O + o) * S + s``; ``result`` the :class:`SimResult` (lumped) or :class:`FEMRuns`.
+    ``model``: the drilling model the runs used; ``unsupported``: run index -> why it was not
+    simulated on that model (its metrics are inf; the verdict reports it as a failed check)."""
 
     result: SimResult
     scenarios: tuple                  #: ((name, Scenario), ...)
@@ -323,9 +347,125 @@ class ScenarioRuns:
     n_candidates: int
     t_end_s: float
     abscissa_per_s: tuple             #: per candidate, the worst linear abscissa used (or None)
+    model: str = "lumped"
+    unsupported: dict | None = None
+    has_ppmd: tuple = ()              #: FEM: per candidate, whether it carries a PPMD
 
     def index(self, c: int, o: int, s: int) -> int:
         return (c * len(self.operating_points) + o) * len(self.scenarios) + s
+
+
+@dataclass(frozen=True, eq=False)
+class FEMRuns:
+    """The FEM runs of one :func:`run_scenarios` call in run order (the :class:`SimResult`
+    fields the verdicts read): ``metrics``, ``diverged``, ``status`` (-1: not simulated),
+    plus fem_sim's bit-velocity amplitude [mm/s] and growth, and the step per run."""
+
+    metrics: Metrics
+    diverged: np.ndarray
+    status: np.ndarray
+    bit_velocity_amplitude_mm_per_s: np.ndarray
+    bit_velocity_growth: np.ndarray
+    dt: np.ndarray
+    attachment_depth_m: float | None
+
+    def status_text(self, i: int) -> str:
+        from .fem_sim import FEMSimResult
+        st = int(self.status[i])
+        return "not simulated" if st < 0 else FEMSimResult.STATUS_TEXT[st]
+
+
+def fem_ppmd_depth(drilling, model=None) -> float:
+    """Height above the bit [m] where a PPMD is attached on the FEM: ``[drilling.fem]
+    ppmd_depth``, default the centre of mass of the BHA sections (``DrillingFEM``)."""
+    if drilling.fem.ppmd_depth is not None:
+        return float(drilling.fem.ppmd_depth)
+    from .params import fem_spec
+    spec = fem_spec(drilling) if model is None else model.spec
+    z0, mz, mm = 0.0, 0.0, 0.0
+    for sec in spec.sections:
+        m = sec.density * math.pi / 4 * (sec.outer_diameter ** 2 - sec.inner_diameter ** 2) \
+            * sec.length
+        mz += m * (z0 + 0.5 * sec.length)
+        mm += m
+        z0 += sec.length
+    return mz / mm
+
+
+#: scenario class -> why it cannot run on the FEM simulator yet (None: it can)
+def _fem_unsupported(sc) -> str | None:
+    if isinstance(sc, TagBottom):
+        return ("tag_bottom needs an off-bottom start (string on the hook, bit spinning clear "
+                "of the rock) that fem_sim does not have yet")
+    return None
+
+
+def _run_fem(drilling, bha, bit, cands, ops, scen, t_end, window, dt, per_run):
+    """The FEM branch of :func:`run_scenarios` (module docstring)."""
+    from . import fem as F
+    from . import fem_sim
+    from .params import fem_model
+    C, O, S = len(cands), len(ops), len(scen)
+    n = C * O * S
+    unsupported: dict[int, str] = {}
+    nacc = np.full(n, np.inf)
+    cols = {f.name: np.full(n, np.inf) for f in fields(Metrics) if f.name != "window_s"}
+    diverged = np.zeros(n, bool)
+    status = -np.ones(n, np.int64)
+    bamp, bgrow, dts = nacc.copy(), nacc.copy(), np.full(n, np.nan)
+    pm = any(isinstance(c, ProofMasses) for c in cands)
+    base = fem_model(drilling)
+    depth = fem_ppmd_depth(drilling, base)
+    fcut = drilling.fem.cutoff
+    for c, cand in enumerate(cands):
+        idx_c = np.arange(c * O * S, (c + 1) * O * S)
+        if pm:
+            for i in idx_c:
+                unsupported[int(i)] = ("APMD proof masses need actuator states (the levitation "
+                                       "loop) that fem_sim does not have yet")
+            continue
+        model = base if cand is None else fem_model(
+            drilling, (F.Attachment.from_ppmd(depth, cand),))
+        sm = fem_sim.prepare(model, cutoff_hz=fcut, lateral=False)
+        groups: dict[str, list[int]] = {}
+        for i in idx_c:
+            s_ = int(i % S)
+            why = _fem_unsupported(scen[s_][1])
+            if why is not None:
+                unsupported[int(i)] = why
+                continue
+            groups.setdefault(per_run["initial"][i], []).append(int(i))
+        kc_max = max(k for _, k in ops)
+        step = dt if dt is not None else fem_sim.default_step(
+            sm, kc_max, h_lambda=drilling.fem.h_lambda)
+        for initial, idx in groups.items():
+            idx = np.asarray(idx)
+            a = lambda k: np.asarray(per_run[k], float)[idx]           # noqa: E731
+            w = np.array([ops[int(i // S) % O][0] for i in idx])
+            kc = np.array([ops[int(i // S) % O][1] for i in idx])
+            kw = dict(initial=initial, static_load=bha.static_load, formation_stiffness=kc,
+                      t_end=t_end, dt=step, record=False, window_s=window)
+            if initial == "startup":
+                kw["ramp_s"] = float(per_run["ramp"])
+            else:
+                kw.update(perturbation_m_per_s=a("perturbation_m_per_s"),
+                          sprung_kick_m_per_s=a("sprung_kick_m_per_s"),
+                          rotary_kick_rad_per_s=a("rotary_kick_rad_per_s"),
+                          depth_of_cut_step=a("depth_of_cut_step"),
+                          prior_formation_stiffness=a("prior_formation_stiffness"),
+                          prior_static_load=a("prior_static_load"))
+            r = fem_sim.simulate(sm, bit, w, **kw)
+            for k in cols:
+                cols[k][idx] = getattr(r.metrics, k)
+            diverged[idx] = r.diverged
+            status[idx] = r.status
+            bamp[idx] = r.bit_velocity_amplitude_mm_per_s
+            bgrow[idx] = r.bit_velocity_growth
+            dts[idx] = r.dt
+    metrics = Metrics(window_s=float(window), **cols)
+    res = FEMRuns(metrics, diverged, status, bamp, bgrow, dts,
+                  None if all(c is None for c in cands) or pm else depth)
+    return res, unsupported
 
 
 def stack_proof_masses(cands, repeat):
@@ -382,7 +522,7 @@ def run_scenarios(bha: BHA, bit: PDCBit | RollerConeBit,
                   default: Scenarios = DEFAULT_SCENARIOS,
                   abscissa: Sequence[float | None] | None = None, t_end: float | None = None,
                   time_scale: float = 1.0, dt: float | None = None, record: bool = False,
-                  record_dt: float | None = None, **attachments) -> ScenarioRuns:
+                  record_dt: float | None = None, drilling=None, **attachments) -> ScenarioRuns:
     """Simulate every candidate at every operating point under every scenario of ``spec``
     (its ``scenarios`` or ``default``) in one batched call of :func:`simulate`.
 
@@ -392,6 +532,11 @@ def run_scenarios(bha: BHA, bit: PDCBit | RollerConeBit,
     ``time_scale`` scales it (0.5: a smoke run, not a verification a design should rest on).
     Candidates are all PPMD/None, or all :class:`ProofMasses` (the APMD stage: stacked into one
     batch, fewer modules padded with inert ones).
+
+    ``drilling``: the problem's :class:`~dfwopt.drillstring.params.Drilling`; when its
+    ``model`` is a FEM the runs go to the FEM simulator (module docstring; ``attachments``
+    other than none are then an error, ``record`` is not available). None or ``"lumped"``: the
+    lumped simulator.
     """
     spec = as_spec(spec)
     cands = list(candidates)
@@ -447,6 +592,20 @@ def run_scenarios(bha: BHA, bit: PDCBit | RollerConeBit,
     ramps = {r for r in per_run.pop("ramp_s") if r is not None}
     if len(ramps) > 1:
         raise ValueError("startup: one ramp time per verification")
+    if drilling is not None and drilling.model != "lumped":
+        extra = sorted(k for k, v in attachments.items() if v is not None and v is not False
+                       and not (k == "unsprung_mass" and not np.any(v)))
+        if extra:
+            raise ValueError(f"{', '.join(extra)}: not available on the FEM verification "
+                             f"(model = {drilling.model!r}); use model = 'lumped'")
+        if record:
+            raise ValueError(f"record: histories are not kept on the FEM verification (model "
+                             f"= {drilling.model!r}); simulate with fem_sim for them")
+        per_run["ramp"] = ramps.pop() if ramps else 2.0
+        res, unsup = _run_fem(drilling, bha, bit, cands, ops, scen, t_end, window, dt, per_run)
+        return ScenarioRuns(res, scen, ops, C, float(t_end), abscissa, model=drilling.model,
+                            unsupported=unsup,
+                            has_ppmd=tuple(isinstance(c, PPMD) for c in cands))
     kwargs = {k: (per_run[k] if k == "initial" else np.asarray(per_run[k], float))
               for k in per_run}
     if pm:

@@ -15,7 +15,8 @@ from ..bits import PDCBit, RollerConeBit
 from ..schema import opt, q
 from ..units import IN, rad_s_to_rpm, rpm_to_rad_s  # noqa: F401  (re-exported)
 
-__all__ = ["Drilling", "DrillingFEM", "DRILLING_MODELS", "fem_spec", "fem_model", "BHA", "PDCBit", "RollerConeBit", "PPMD", "ppmd_physical", "ShockAbsorber", "rpm_to_rad_s",
+__all__ = ["Drilling", "DrillingFEM", "DRILLING_MODELS", "fem_spec", "fem_model", "BHA",
+           "PDCBit", "RollerConeBit", "PPMD", "ppmd_physical", "ShockAbsorber", "rpm_to_rad_s",
            "rad_s_to_rpm"]
 
 
@@ -201,7 +202,7 @@ def fem_spec(drilling: "Drilling", attachments=()):
         top = fem.LumpedTop(torsional_stiffness=b.torsional_stiffness,
                             torsional_damping=b.torsional_damping)
         return fem.FEMSpec(top=top, **common)
-    pipe = f.drill_pipe or (Section(outer_diameter=5.0 * fem.IN, inner_diameter=4.276 * fem.IN,
+    pipe = f.drill_pipe or (Section(outer_diameter=5.0 * IN, inner_diameter=4.276 * IN,
                                     length=fem.drill_pipe_length(b.torsional_stiffness),
                                     n_elements=f.n_pipe_elements, name="5 in drill pipe"),)
     return fem.FEMSpec(drill_pipe=tuple(pipe), **common)

@@ -12,6 +12,13 @@ Every candidate is run at every point under every scenario in ONE batched simula
 (:func:`~dfwopt.drillstring.disturbances.run_scenarios`); the simulated time follows from the
 candidates' rightmost linear roots (:meth:`VerificationSpec.duration`).
 
+The model: the lumped 2-DOF BHA by default; pass the problem's ``drilling`` whose ``model`` is
+``"fem_bha"`` or ``"fem_drillstring"`` and the same scenarios and limits run on the reduced
+finite-element string (:mod:`dfwopt.drillstring.fem_sim`; the PPMD attached at
+``[drilling.fem] ppmd_depth``, one batched call per candidate and initial condition). A
+scenario the FEM simulator cannot run yet (``tag_bottom``; APMD proof masses) is a FAILED check
+``not_simulated_on_<model>: <reason>`` in the verdict, never a silent skip.
+
 Names: :func:`verify_by_simulation` (this module: simulate and judge drilling candidates);
 :mod:`dfwopt.verdict` (the :class:`Check` / :class:`Verdict` records every stage returns);
 the APMD stage's ``verify_apmd_candidates`` (its bearing checks on top of this path);
@@ -19,6 +26,7 @@ the APMD stage's ``verify_apmd_candidates`` (its bearing checks on top of this p
 """
 from __future__ import annotations
 
+import math
 from typing import Callable, Sequence
 
 import numpy as np
@@ -43,6 +51,15 @@ _METRICS = {
 assert set(_METRICS) == set(LIMIT_NAMES)
 
 
+def _has_ppmd(runs, c) -> bool:
+    """Whether candidate ``c`` of a FEM batch carries a PPMD attachment."""
+    return bool(runs.has_ppmd[c]) if getattr(runs, "has_ppmd", None) else False
+
+
+def _fem(drilling) -> bool:
+    return drilling is not None and drilling.model != "lumped"
+
+
 def describe_point(speed_rad_s, k_c):
     return f"{rad_s_to_rpm(speed_rad_s):.4g} rpm, k_c {k_c / 1e6:.4g} MN/m"
 
@@ -57,6 +74,8 @@ def verdicts_of(runs: ScenarioRuns, spec: VerificationSpec, *, stage: str = "ppm
     ``"<metric> @ <speed> rpm, k_c <..> MN/m"`` with the scenario's name; ``extra_checks(runs,
     c, o, s)`` may add more per run (the APMD stage's bearing checks). A diverged run of a
     required scenario marks the verdict ``diverged`` with the point and scenario in ``note``.
+    A run the model could not simulate (``runs.unsupported``: a FEM without that scenario) is
+    one failed check ``not_simulated_on_<model> @ <point>: <reason>`` and a note.
     """
     spec = as_spec(spec)
     C = runs.n_candidates
@@ -72,6 +91,12 @@ def verdicts_of(runs: ScenarioRuns, spec: VerificationSpec, *, stage: str = "ppm
                 if not sc.required:
                     continue
                 i = runs.index(c, o, s)
+                why = (runs.unsupported or {}).get(i)
+                if why is not None:
+                    checks.append(Check(f"not_simulated_on_{runs.model} @ {where}: {why}",
+                                        math.inf, 0.0, "", scenario=scen))
+                    notes.append(f"{where} [{scen}]: not simulated on {runs.model}: {why}")
+                    continue
                 if res.diverged[i]:
                     notes.append(f"{where} [{scen}]: {res.status_text(i)}")
                 lim = sc.limits(spec)
@@ -86,8 +111,17 @@ def verdicts_of(runs: ScenarioRuns, spec: VerificationSpec, *, stage: str = "ppm
                 if extra_checks is not None:
                     checks += list(extra_checks(runs, c, o, s))
         label = names[c] if names is not None else f"candidate {c}"
+        diverged = any(res.diverged[runs.index(c, o, s)] and
+                       runs.index(c, o, s) not in (runs.unsupported or {})
+                       for o in range(len(runs.operating_points))
+                       for s, (_, sc) in enumerate(runs.scenarios) if sc.required)
+        if runs.model != "lumped":
+            dep = getattr(res, "attachment_depth_m", None)
+            notes.insert(0, f"simulated on {runs.model}" + (
+                f" (PPMD attached {dep:.4g} m above the bit)"
+                if dep is not None and _has_ppmd(runs, c) else ""))
         out.append(Verdict(stage=stage, candidate=label, checks=tuple(checks),
-                           diverged=bool(notes), note="; ".join(notes)))
+                           diverged=diverged, note="; ".join(notes)))
     return out
 
 
@@ -99,7 +133,7 @@ def verify_by_simulation(bha: BHA, bit: PDCBit | RollerConeBit,
                          names: Sequence[str] | None = None,
                          abscissa: Sequence[float | None] | None = None,
                          t_end: float | None = None, quick: bool = False,
-                         dt: float | None = None, extra_checks=None,
+                         dt: float | None = None, extra_checks=None, drilling=None,
                          **attachments) -> list[Verdict]:
     """Verify drilling candidates by simulating the disturbance set; one verdict each.
 
@@ -116,6 +150,9 @@ def verify_by_simulation(bha: BHA, bit: PDCBit | RollerConeBit,
         from the linear factory where it has a model).
     t_end : fixed simulated time [s] instead (tests); ``quick`` halves it (smoke runs only).
     extra_checks : ``f(runs, c, o, s) -> [Check]`` added to every required run's checks.
+    drilling : the problem's :class:`~dfwopt.drillstring.params.Drilling`: its ``model``
+        picks the simulator (lumped, or the FEM of ``[drilling.fem]``; module docstring).
+        None: lumped.
     **attachments : passed to :func:`~dfwopt.drillstring.sim.simulate` for every run
         (``shock_absorber``, ``unsprung_mass``, ``proof_masses``, ``lateral``, ``surface``).
     """
@@ -124,7 +161,8 @@ def verify_by_simulation(bha: BHA, bit: PDCBit | RollerConeBit,
         raise ValueError(f"names: expected {len(list(candidates))} labels, got {len(names)}")
     runs = run_scenarios(bha, bit, candidates, operating_points, spec, default=default,
                          abscissa=abscissa, t_end=t_end, time_scale=0.5 if quick else 1.0,
-                         dt=dt, record=extra_checks is not None, **attachments)
+                         dt=dt, record=extra_checks is not None and not _fem(drilling),
+                         drilling=drilling, **attachments)
     return verdicts_of(runs, spec, stage=stage, names=names, extra_checks=extra_checks)
 
 

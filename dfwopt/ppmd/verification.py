@@ -31,10 +31,10 @@ def verify_ppmd_candidates(spec: PPMDSpec, drilling: Drilling, cands: list[PPMDC
                            vpoints) -> list[PPMDCandidate]:
     """Each candidate with its verdict: simulated at every verification point under every
     scenario of ``[ppmd.verification]`` (the default set when it names none), for the time its
-    rightmost linear root asks for."""
+    rightmost linear root asks for, on ``[drilling] model`` (lumped or a FEM)."""
     # full-length simulations even when quick: they are cheap (batched), and a halved run
     # cannot settle the start-up transient (the torsional mode decays in about 7 s)
     verdicts = verify_by_simulation(drilling.bha, drilling.pdc, [c.ppmd for c in cands],
                                     vpoints, spec.verification, stage="ppmd",
-                                    names=[c.name() for c in cands])
+                                    names=[c.name() for c in cands], drilling=drilling)
     return [replace(c, verdict=v) for c, v in zip(cands, verdicts)]
