@@ -99,10 +99,16 @@ def _fem_models(n_el, n_pipe, ratio):
 
     Stiffness-proportional damping ``C = beta K_e`` is a property of the steel and its joints:
     ``beta = 2 zeta / omega_1`` is set once, at the FEM-BHA's first flexible axial mode, and
-    used for both models. Referencing each model to its own first mode would give the
+    used for both models; the drillstring also carries the lumped C_T as torsional mud damping
+    along its pipe. Referencing each model to its own first mode would give the
     drillstring (0.94 Hz) five times the BHA's beta and compare damping, not modelling."""
     bha = fem.assemble(fem.seed_bha_spec(n_elements=n_el, damping=fem.Damping(ratio=float(ratio))))
-    d = fem.Damping(ratio=float(ratio), frequency_hz=float(bha.damping_reference_hz))
+    # the lumped C_T stands for the drill pipe's viscous damping in the mud: on the FEM
+    # drillstring it is distributed along the pipe (C_T / L per metre), else the clamped pipe's
+    # torsion keeps only its ~0.2 % structural damping and every speed is nearly marginal
+    c_t = BHA().torsional_damping / fem.drill_pipe_length()
+    d = fem.Damping(ratio=float(ratio), frequency_hz=float(bha.damping_reference_hz),
+                    torsional_mud=c_t)
     return {"fem_bha": bha,
             "fem_drillstring": fem.assemble(fem.seed_drillstring_spec(
                 n_elements=n_el, n_pipe_elements=n_pipe, damping=d))}
@@ -127,6 +133,14 @@ def _fem_linear_onsets(red, bit, k, W0, check=(), max_rpm=None, rel=1e-3):
         uns = ~ch.stable
         on = np.where(uns.any(axis=1),
                       sp[sp.size - 1 - np.argmax(uns[:, ::-1], axis=1)] + 0.125, np.nan)
+        for i in np.flatnonzero(np.isfinite(on) & (on < float(max_rpm))):
+            # refine inside the 0.25 rpm cell to 0.0025 rpm (the Chebyshev check below probes
+            # onset x (1 -/+ rel), about 0.1 rpm away)
+            fine = np.linspace(on[i] - 0.125, on[i] + 0.125, 101)
+            st = fem_linear.stability_chart(red, bit, rpm_to_rad_s(fine), k_c=k[i:i + 1],
+                                            static_load=W0, linearise_delay=True).stable[0]
+            if (~st).any():
+                on[i] = fine[fine.size - 1 - np.argmax(~st[::-1])] + 0.00125
     ok = -np.ones(k.size, int)
     for i in check:
         if not np.isfinite(on[i]) or on[i] <= 0:
@@ -383,7 +397,9 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
           f"Damping: stiffness-proportional, the same beta = 2 zeta / omega_1 for both models, "
           f"{zeta:.0%} at the FEM-BHA's first flexible axial mode "
           f"({bha_m.damping_reference_hz:.2f} Hz; the drillstring's own first mode is "
-          f"{_first_flexible_hz(ds_m):.2f} Hz); reduction: Craig-Bampton with the bit kept, modes to "
+          f"{_first_flexible_hz(ds_m):.2f} Hz), and on the drillstring the lumped C_T = "
+          f"{BHA().torsional_damping:g} N m s/rad spread along the pipe as torsional mud damping "
+          f"({ds_m.spec.damping.torsional_mud:.3g} N m s/rad per m); reduction: Craig-Bampton with the bit kept, modes to "
           f"{p['cutoff_hz']:g} Hz, the same in simulation and linear model.")
     doc.h("How the onsets are found")
     doc.p(f"Simulation: steady drilling plus an axial kick of {p['perturbation_m_per_s'] * 1e3:g}"
