@@ -134,3 +134,13 @@ def test_mutated_problem_files_never_raise_anything_but_problem_error(mutations,
         parse_problem(d, "fuzz.toml")
     except ProblemError as e:
         assert e.file == "fuzz.toml" and e.key and e.reason
+
+
+def test_apmd_with_a_fem_drilling_model_is_an_input_error_not_a_silent_lumped_run(tmp_path):
+    """[apmd] verifies on the lumped model only: a FEM [drilling] model is exit 2, named."""
+    data = tomllib.loads(shipped_problems()["apmd_light_bha"].read_text())
+    data.setdefault("drilling", {})["model"] = "fem_bha"
+    with pytest.raises(ProblemError) as e:
+        parse_problem(data, file="apmd_fem.toml")
+    assert e.value.key == "drilling.model" and "apmd" in e.value.reason
+    assert e.value.exit_code == 2
