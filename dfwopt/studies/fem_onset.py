@@ -455,7 +455,9 @@ def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
         m_hi = mx(dl[W0 == hi_w])
         doc.p(f"Seed: {SEED_CLAIMS[3]}. dfwopt: the lumped simulation's max |deviation| is "
               f"{m_lo:.1f} % at {lo_w / 1e3:g} kN and {m_hi:.1f} % at {hi_w / 1e3:g} kN: it "
-              + ("shrinks" if m_hi < m_lo else "does not shrink") + " as W_0 - W_f grows.")
+              + ("shrinks" if m_hi < m_lo - 1.0 else
+                 "barely changes (under 1 percentage point)" if abs(m_hi - m_lo) <= 1.0 else
+                 "grows") + " as W_0 - W_f grows.")
     dev_b = {w: 100 * (lin["fem_bha"][W0 == w] - sim["fem_bha"][W0 == w]) / sim["fem_bha"][
         W0 == w] for w in loads}
     doc.p("Acceptance (issue 11): Chebyshev FEM onset vs FEM simulation onset, FEM-BHA: "
