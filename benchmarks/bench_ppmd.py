@@ -51,6 +51,18 @@ def plain_abscissa(m, k_c, tau, p, N=20, _D=cheb(20)[1]):
     return np.delete(ev, np.argmin(np.abs(ev))).real.max()
 
 
+def timed_study(name, spec, objective, n_trials: int, **run_kw):
+    """One TPE study in memory on the PPMD stage's space: (trials per second, study)."""
+    with search.quiet_optuna():
+        study = search.open_study(name, optuna.storages.InMemoryStorage(),
+                                  directions=["minimize"], problem={"bench": name})
+        study.sampler = ppmd._sampler(spec, seed=0)
+        t0 = time.perf_counter()
+        search.run_trials(study, ppmd._space(spec), objective, n_trials=n_trials,
+                          progress=False, **run_kw)
+        return n_trials / (time.perf_counter() - t0), study
+
+
 def main(n_trials: int = 100, n_sim_trials: int = 64) -> None:
     d = Drilling()
     bha, bit = d.bha, d.pdc
@@ -69,15 +81,8 @@ def main(n_trials: int = 100, n_sim_trials: int = 64) -> None:
 
     rates, best = {}, {}
     for name, objective in (("production", production), ("plain", plain)):
-        with search.quiet_optuna():
-            study = search.open_study(name, optuna.storages.InMemoryStorage(),
-                                      directions=["minimize"], problem={"bench": name})
-            study.sampler = ppmd._sampler(spec, seed=0)
-            t0 = time.perf_counter()
-            search.run_trials(study, ppmd._space(spec), objective, n_trials=n_trials,
-                              progress=False)
-            rates[name] = n_trials / (time.perf_counter() - t0)
-            best[name] = study.best_value
+        rates[name], study = timed_study(name, spec, objective, n_trials)
+        best[name] = study.best_value
     designs = [ppmd.ppmd_from_ratios(bha, 0.15, w, z) for w in (35.0, 50.0, 70.0)
                for z in (0.1, 0.3)]
     a = ppmd.abscissa_table(bha, bit, designs, pts)
@@ -124,17 +129,10 @@ def sim_in_the_loop(n_trials: int = 64, batch: int = 8) -> dict:
 
     rates, lightest = {}, {}
     for name, objective in (("linear", linear), ("simulation in the loop", simulated)):
-        with search.quiet_optuna():
-            study = search.open_study(name, optuna.storages.InMemoryStorage(),
-                                      directions=["minimize"], problem={"bench": name})
-            study.sampler = ppmd._sampler(spec, seed=0)
-            t0 = time.perf_counter()
-            search.run_trials(study, ppmd._space(spec), objective, n_trials=n_trials,
-                              batch=batch, progress=False)
-            rates[name] = n_trials / (time.perf_counter() - t0)
-            ok = [t for t in study.trials if t.values and all(
-                v <= 0 for v in (t.constraints or {}).values())]
-            lightest[name] = min((t.params["mass_ratio"] for t in ok), default=float("nan"))
+        rates[name], study = timed_study(name, spec, objective, n_trials, batch=batch)
+        ok = [t for t in study.trials if t.values and all(
+            v <= 0 for v in (t.constraints or {}).values())]
+        lightest[name] = min((t.params["mass_ratio"] for t in ok), default=float("nan"))
     print(f"min_mass PPMD search at 105 rpm, 134.4 MN/m, {n_trials} TPE trials in batches of "
           f"{batch} ({machine()})")
     for name in rates:

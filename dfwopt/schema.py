@@ -26,7 +26,7 @@ from typing import Any, Literal, Union, get_args, get_origin
 from .errors import ProblemError
 from .units import UnitError, to_si
 
-__all__ = ["q", "opt", "build", "to_plain"]
+__all__ = ["q", "opt", "build", "to_plain", "without_none"]
 
 _MISSING = dataclasses.MISSING
 
@@ -177,3 +177,13 @@ def to_plain(obj):
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     return obj
+
+
+def without_none(v):
+    """A stored :func:`to_plain` tree without its None entries, so that :func:`build` fills
+    them with the defaults again (studies keep their spec in optuna storage this way)."""
+    if isinstance(v, dict):
+        return {k: without_none(x) for k, x in v.items() if x is not None}
+    if isinstance(v, list):
+        return [without_none(x) for x in v]
+    return v

@@ -13,7 +13,7 @@ from optuna.distributions import FloatDistribution, IntDistribution
 
 from .. import search
 from ..amb.spec import AMBSpec
-from ..schema import to_plain
+from ..schema import to_plain, without_none
 from .model import apmd_abscissa, fixed_base_matrix, gains_for, module_loop, transmissibility
 from .result import APMDCandidate
 from .spec import APMDSpec
@@ -157,9 +157,9 @@ def run_worker(study: str, storage: str, n_trials: int | None = None, *,
         if prob.get("dfwopt") != "apmd/1":
             raise ValueError(f"study {study!r} is not a dfwopt apmd study")
         where = f"<study {study}>"
-        spec = build(APMDSpec, _clean(prob["spec"]), where, "apmd")
+        spec = build(APMDSpec, without_none(prob["spec"]), where, "apmd")
         drilling = build(Drilling, prob["drilling"], where, "drilling")
-        amb = build(AMBSpec, _clean(prob["amb"]), where, "amb")
+        amb = build(AMBSpec, without_none(prob["amb"]), where, "amb")
         Mb, k_c, tau = objective_point(spec, drilling)
         m1 = float(prob["module_mass"])
         omega_d = float(s.user_attrs.get(_OMEGA_ATTR, prob["omega_d"]))
@@ -172,10 +172,3 @@ def run_worker(study: str, storage: str, n_trials: int | None = None, *,
                                  desc=f"worker {study}")
 
 
-def _clean(v):
-    """A stored plain section without its None entries (the defaults, when rebuilt)."""
-    if isinstance(v, dict):
-        return {k: _clean(x) for k, x in v.items() if x is not None}
-    if isinstance(v, list):
-        return [_clean(x) for x in v]
-    return v

@@ -26,7 +26,7 @@ from optuna.distributions import FloatDistribution
 from .. import search
 from ..drillstring.params import Drilling
 from ..errors import InfeasibleError, Violation
-from ..schema import build, to_plain
+from ..schema import build, to_plain, without_none
 from .model import LateralDesign, LinearModel, operating_speeds, scaled_ppmd
 from .spec import LateralSpec
 
@@ -246,10 +246,4 @@ def run_worker(study: str, storage: str, n_trials: int | None = None, *,
 
 def _spec_from_plain(plain: dict, where: str) -> LateralSpec:
     """Rebuild the spec from its stored plain form (SI numbers; None entries dropped)."""
-    def clean(v):
-        if isinstance(v, dict):
-            return {k: clean(x) for k, x in v.items() if x is not None}
-        if isinstance(v, list):
-            return [clean(x) for x in v]
-        return v
-    return build(LateralSpec, clean(plain), where, "lateral")
+    return build(LateralSpec, without_none(plain), where, "lateral")
