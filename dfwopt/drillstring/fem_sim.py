@@ -89,7 +89,7 @@ from . import _fem_kernels as FK
 from . import _kernels as K
 from .fem import AXIAL, TORSIONAL, FEMModel, default_cutoff_hz
 from .onset import bisect_onset
-from .sim import time_grid
+from .sim import run_speeds, time_grid
 from .metrics import Metrics
 from .params import PDCBit, RollerConeBit, rpm_to_rad_s
 
@@ -519,13 +519,8 @@ def simulate(sm: SimModel, bit: PDCBit | RollerConeBit, speed_rad_s, *,
     if not isinstance(sm, SimModel):
         raise ValueError(f"sm: expected a SimModel from fem_sim.prepare, got "
                          f"{type(sm).__name__}")
-    w_d = np.atleast_1d(np.asarray(speed_rad_s, float))
-    if w_d.ndim != 1 or w_d.size == 0 or not np.all(np.isfinite(w_d)) or np.any(w_d <= 0):
-        raise ValueError("speed_rad_s: expected a non-empty 1-D array of positive speeds [rad/s]")
+    w_d, pdc = run_speeds(speed_rad_s, bit)
     P = w_d.size
-    pdc = isinstance(bit, PDCBit)
-    if not pdc and not isinstance(bit, RollerConeBit):
-        raise ValueError(f"bit: expected PDCBit or RollerConeBit, got {type(bit).__name__}")
     kc = _bc(bit.k_c if formation_stiffness is None else formation_stiffness, P,
              "formation_stiffness")
     if np.any(~np.isfinite(kc)) or np.any(kc <= 0):

@@ -191,6 +191,17 @@ def steady_state(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s: float,
     return out
 
 
+def run_speeds(speed_rad_s, bit) -> tuple[np.ndarray, bool]:
+    """The batch's top-drive speeds as a checked (P,) array [rad/s], and whether ``bit`` is a
+    PDC bit (else a roller cone); shared by the lumped and the FEM simulators."""
+    w_d = np.atleast_1d(np.asarray(speed_rad_s, float))
+    if w_d.ndim != 1 or w_d.size == 0 or not np.all(np.isfinite(w_d)) or np.any(w_d <= 0):
+        raise ValueError("speed_rad_s: expected a non-empty 1-D array of positive speeds [rad/s]")
+    if not isinstance(bit, (PDCBit, RollerConeBit)):
+        raise ValueError(f"bit: expected PDCBit or RollerConeBit, got {type(bit).__name__}")
+    return w_d, isinstance(bit, PDCBit)
+
+
 def time_grid(t_end: float, dt: float, window_s: float | None, record_dt: float | None,
               record: bool) -> tuple[int, int, int, int, float]:
     """Steps of a fixed-step run: ``(n_steps, k_window, rec_every, n_rec, window [s])``.
@@ -294,13 +305,8 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
     max_delay_s : bound of the history buffer; a run whose blade delay exceeds it (a bit stuck
         for longer) is stopped with status "history".
     """
-    w_d = np.atleast_1d(np.asarray(speed_rad_s, float))
-    if w_d.ndim != 1 or w_d.size == 0 or not np.all(np.isfinite(w_d)) or np.any(w_d <= 0):
-        raise ValueError("speed_rad_s: expected a non-empty 1-D array of positive speeds [rad/s]")
+    w_d, is_pdc = run_speeds(speed_rad_s, bit)
     P = w_d.size
-    is_pdc = isinstance(bit, PDCBit)
-    if not is_pdc and not isinstance(bit, RollerConeBit):
-        raise ValueError(f"bit: expected PDCBit or RollerConeBit, got {type(bit).__name__}")
     if formation_stiffness is None:
         kc = np.full(P, bit.k_c if is_pdc else bit.formation_stiffness)
     else:
