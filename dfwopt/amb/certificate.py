@@ -95,18 +95,24 @@ def certify_decay_rate(A: np.ndarray, alpha: float, *, check_tol: float = 0.5) -
         nan = float("nan")
         return Certificate(False, float(alpha), nan, nan, nan, nan, nan, n, status, dt,
                            schur_residual)
-    L = Ab.T @ Pb + Pb @ Ab + 2.0 * alpha * Pb
-    lmi_max = float(np.linalg.eigvalsh(0.5 * (L + L.T)).max())
-    pe = np.linalg.eigvalsh(Pb)
-    pmin, pmax = float(pe.min()), float(pe.max())
-    # robust to the transformation error: (Ab+E)^T P + P (Ab+E) + 2 a P <= lmi_max + 2|P||E|
-    lmi_robust = lmi_max + 2.0 * pmax * e_norm
-    ok = lmi_robust <= -check_tol and pmin >= check_tol
-    # certified rate from the re-checked numbers: LMI <= lmi_robust I <= (lmi_robust / pmax) P
-    margin = -lmi_robust / (2.0 * pmax) if pmax > 0 else float("nan")
-    lmi_max = lmi_robust
+    ok, margin, lmi_max, pmin, pmax = _recheck(Ab, Pb, alpha, e_norm, check_tol)
     return Certificate(bool(ok), float(alpha), float(alpha + margin), float(margin), lmi_max,
                        pmin, pmax, n, status, dt, schur_residual)
+
+
+def _recheck(Ab: np.ndarray, P: np.ndarray, alpha: float, e_norm: float, check_tol: float):
+    """Re-check a solved LMI in double precision: ``(ok, margin, lmi_robust, p_min, p_max)``.
+
+    Robust to the transformation error E: (Ab+E)^T P + P (Ab+E) + 2 a P <= lmi_max + 2|P||E|;
+    the certified rate follows from LMI <= lmi_robust I <= (lmi_robust / p_max) P."""
+    L = Ab.T @ P + P @ Ab + 2.0 * alpha * P
+    lmi_max = float(np.linalg.eigvalsh(0.5 * (L + L.T)).max())
+    pe = np.linalg.eigvalsh(P)
+    pmin, pmax = float(pe.min()), float(pe.max())
+    lmi_robust = lmi_max + 2.0 * pmax * e_norm
+    ok = lmi_robust <= -check_tol and pmin >= check_tol
+    margin = -lmi_robust / (2.0 * pmax) if pmax > 0 else float("nan")
+    return ok, margin, lmi_robust, pmin, pmax
 
 
 def _lmi(Ab: np.ndarray, alpha: float):
@@ -196,13 +202,7 @@ def certify_decay_rate_split(A: np.ndarray, select, alphas, *, check_tol: float 
     P = np.zeros((n, n))
     P[:k, :k], P[k:, k:] = Ps
     alpha = min(a1, a2)
-    L = Ab.T @ P + P @ Ab + 2.0 * alpha * P
-    lmi_max = float(np.linalg.eigvalsh(0.5 * (L + L.T)).max())
-    pe = np.linalg.eigvalsh(P)
-    pmin, pmax = float(pe.min()), float(pe.max())
-    lmi_robust = lmi_max + 2.0 * pmax * e_norm
-    ok = lmi_robust <= -check_tol and pmin >= check_tol
-    margin = -lmi_robust / (2.0 * pmax) if pmax > 0 else float("nan")
+    ok, margin, lmi_robust, pmin, pmax = _recheck(Ab, P, alpha, e_norm, check_tol)
     return Certificate(bool(ok), alpha, float(alpha + margin), float(margin), lmi_robust, pmin,
                        pmax, n, "; ".join(statuses), dt,
                        e_norm / max(float(np.linalg.norm(Ab, 2)), 1e-300))
