@@ -4,8 +4,10 @@ say the same thing."""
 from __future__ import annotations
 
 import base64
+import contextlib
 import html
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -14,15 +16,56 @@ import numpy as np
 __all__ = ["Doc", "fmt"]
 
 
+#: an in-document link in a paragraph or a table cell: ``[label](#anchor)`` (Markdown's own
+#: syntax; the HTML renders it as ``<a href="#anchor">``)
+_LINK = re.compile(r"\[([^\]\[]+)\]\(#([A-Za-z0-9_.-]+)\)")
+
+
+def _links(escaped: str) -> str:
+    return _LINK.sub(r'<a href="#\2">\1</a>', escaped)
+
+
 @dataclass
 class Doc:
-    """A report as a list of blocks; renders to Markdown and to self-contained HTML."""
+    """A report as a list of blocks; renders to Markdown and to self-contained HTML.
+
+    Blocks added inside ``with doc.appendix():`` go to :attr:`appendix_blocks`, rendered after
+    every other block; a heading may carry an ``anchor`` that ``[label](#anchor)`` in a
+    paragraph or a table cell links to (in both renderings)."""
 
     title: str
     blocks: list = field(default_factory=list)
+    appendix_blocks: list = field(default_factory=list)
 
-    def h(self, text: str, level: int = 2):
-        self.blocks.append(("h", level, text))
+    def h(self, text: str, level: int = 2, anchor: str | None = None):
+        self.blocks.append(("h", level, text, anchor))
+
+    @contextlib.contextmanager
+    def appendix(self):
+        """Add the blocks of the ``with`` body to the appendix (the end of the document)."""
+        main, self.blocks = self.blocks, self.appendix_blocks
+        try:
+            yield self
+        finally:
+            self.appendix_blocks, self.blocks = self.blocks, main
+
+    def anchor_heading(self, start: int, anchor: str, blocks: list | None = None) -> bool:
+        """Give the first heading at or after index ``start`` of ``blocks`` (default
+        :attr:`blocks`) that has none the ``anchor``; False when there is no such heading."""
+        blocks = self.blocks if blocks is None else blocks
+        for i in range(start, len(blocks)):
+            b = blocks[i]
+            if b[0] == "h":
+                if len(b) > 3 and b[3]:
+                    return False
+                blocks[i] = ("h", b[1], b[2], anchor)
+                return True
+        return False
+
+    def anchors(self) -> set[str]:
+        """Every heading anchor of the document (main part and appendix)."""
+        return {b[3] for b in self.blocks + self.appendix_blocks
+                if b[0] == "h" and len(b) > 3 and b[3]}
 
     def p(self, text: str):
         self.blocks.append(("p", text))
@@ -35,8 +78,10 @@ class Doc:
 
     def to_markdown(self) -> str:
         out = [f"# {self.title}", ""]
-        for b in self.blocks:
+        for b in self.blocks + self.appendix_blocks:
             if b[0] == "h":
+                if len(b) > 3 and b[3]:
+                    out.append(f'<a id="{b[3]}"></a>')
                 out += ["#" * b[1] + " " + b[2], ""]
             elif b[0] == "p":
                 out += [b[1], ""]
@@ -55,17 +100,19 @@ class Doc:
         out = ["<!doctype html><html><head><meta charset='utf-8'>",
                f"<title>{e(self.title)}</title><style>",
                "body{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}",
-               "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;",
+               "table{border-collapse:collapse;margin:1em 0;display:block;overflow-x:auto}",
+               "td,th{border:1px solid #bbb;",
                "padding:.25em .6em;text-align:left}th{background:#eee}img{max-width:100%}",
                "figcaption{font-style:italic}</style></head><body>", f"<h1>{e(self.title)}</h1>"]
-        for b in self.blocks:
+        for b in self.blocks + self.appendix_blocks:
             if b[0] == "h":
-                out.append(f"<h{b[1]}>{e(b[2])}</h{b[1]}>")
+                ident = f' id="{e(b[3])}"' if len(b) > 3 and b[3] else ""
+                out.append(f"<h{b[1]}{ident}>{e(b[2])}</h{b[1]}>")
             elif b[0] == "p":
-                out.append(f"<p>{e(b[1])}</p>")
+                out.append(f"<p>{_links(e(b[1]))}</p>")
             elif b[0] == "table":
                 out.append("<table><tr>" + "".join(f"<th>{e(h)}</th>" for h in b[1]) + "</tr>")
-                out += ["<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in r) + "</tr>"
+                out += ["<tr>" + "".join(f"<td>{_links(e(str(c)))}</td>" for c in r) + "</tr>"
                         for r in b[2]]
                 out.append("</table>")
             elif b[0] == "fig":

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["atomic_write", "write_json", "jsonable", "csv_text", "figure", "subplots",
-           "save_figure", "Log"]
+           "save_figure", "text_overlaps", "clearance_circle", "Log"]
 
 
 def atomic_write(path: Path, data: str | bytes) -> Path:
@@ -97,6 +97,68 @@ def subplots(nrows: int = 1, ncols: int = 1, *, figsize=None, layout=None, **kwa
     overlap (matplotlib's constrained layout)."""
     fig = figure(figsize=figsize, layout=layout)
     return fig, fig.subplots(nrows, ncols, **kwargs)
+
+
+def clearance_circle(ax, radius_m: float, *, label: str | None = None, **kwargs):
+    """Draw a clearance circle of ``radius_m`` [m] about the origin on an orbit axis in mm,
+    labelled (legend) with its radius in mm unless ``label`` is given; returns the line."""
+    th = np.linspace(0.0, 2.0 * np.pi, 241)
+    r = 1e3 * float(radius_m)
+    style = {"color": "k", "ls": "--", "lw": 0.8} | kwargs
+    (line,) = ax.plot(r * np.cos(th), r * np.sin(th),
+                      label=label if label is not None else f"clearance {r:.3g} mm", **style)
+    return line
+
+
+def _texts(fig):
+    """Every visible, non-empty text artist of ``fig`` with a name saying where it is."""
+    out = []
+    sup = [t for t in (getattr(fig, "_suptitle", None), getattr(fig, "_supxlabel", None),
+                       getattr(fig, "_supylabel", None)) if t is not None]
+    out += [("figure title", t) for t in sup]
+    out += [("figure text", t) for t in fig.texts if t not in sup]
+    for leg in fig.legends:
+        out += [("figure legend", t) for t in leg.get_texts()]
+    for k, ax in enumerate(fig.axes):
+        tag = f"axes {k}"
+        out += [(f"{tag} title", t) for t in (ax.title, ax._left_title, ax._right_title)]
+        for axis, name in ((ax.xaxis, "x"), (ax.yaxis, "y")):
+            out.append((f"{tag} {name} label", axis.label))
+            out += [(f"{tag} {name} tick label", t) for t in axis.get_ticklabels(which="both")]
+            out.append((f"{tag} {name} offset", axis.get_offset_text()))
+        if ax.get_legend() is not None:
+            out += [(f"{tag} legend", t) for t in ax.get_legend().get_texts()]
+        out += [(f"{tag} text", t) for t in ax.texts]
+    return [(n, t) for n, t in out if t.get_visible() and t.get_text().strip()]
+
+
+def text_overlaps(fig, pad_px: float = 0.0) -> list[tuple[str, str]]:
+    """The pairs of text artists of ``fig`` (titles, axis and tick labels, offsets, legend
+    entries, annotations) whose window extents overlap once the figure is drawn (by the Agg
+    canvas, at the figure's dpi): ``[("axes 0 title 'A'", "axes 1 y label 'y [mm]'"), ...]``;
+    empty when no two overlap. Two texts of one legend never overlap by construction and are
+    not compared; ``pad_px`` shrinks each box first (anti-aliasing)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    boxes = []
+    for name, t in _texts(fig):
+        try:
+            bb = t.get_window_extent(renderer)
+        except (RuntimeError, ValueError):
+            continue
+        if bb.width > 0 and bb.height > 0:
+            boxes.append((f"{name} {t.get_text()!r}", bb.expanded(1.0, 1.0).padded(-pad_px),
+                          name.split(" legend")[0] if "legend" in name else None))
+    bad = []
+    for i, (ni, bi, gi) in enumerate(boxes):
+        for nj, bj, gj in boxes[i + 1:]:
+            if gi is not None and gi == gj:
+                continue
+            if bi.overlaps(bj):
+                bad.append((ni, nj))
+    return bad
 
 
 def save_figure(fig, path: Path, dpi: int = 110, tight: bool = True) -> Path:
