@@ -11,7 +11,7 @@ from pathlib import Path
 from dfwopt.core.document import Doc
 from dfwopt.core.stage import embed_figure, result_of
 from .figures import (campbell_figure, dynamic_stiffness_figure, levitation_figures,
-                      mode_shape_figure)
+                      mode_shape_figure, orbit_figure)
 
 __all__ = ["render_section", "draw_figures", "flexible_figures", "gain_reasons",
            "actuator_limits"]
@@ -213,10 +213,14 @@ def draw_figures(res, out_dir: Path) -> dict[str, Path]:
     scenario (or the first simulated) and the flexible rotor's."""
     out_dir = Path(out_dir)
     figs = {}
-    run = res.runs.get("nominal") or next(iter(res.runs.values()), None)
-    if run is not None:
-        for p in levitation_figures(run, out_dir, prefix="amb",
-                                    clearance=res.verification["catcher_clearance_m"]):
+    clearance = res.verification["catcher_clearance_m"]
+    if res.runs:
+        figs["amb_orbits_all_scenarios"] = orbit_figure(
+            res.runs, out_dir / "amb_orbits_all_scenarios.png", clearance=clearance)
+    name = "nominal" if "nominal" in res.runs else next(iter(res.runs), None)
+    if name is not None:
+        for p in levitation_figures(res.runs[name], out_dir, prefix="amb",
+                                    clearance=clearance, scenario=name):
             figs[p.stem] = p
     if res.rotordynamics is not None:
         figs |= {f"flexible_{k}": v for k, v in _flexible_pngs(res.rotordynamics,
@@ -225,6 +229,32 @@ def draw_figures(res, out_dir: Path) -> dict[str, Path]:
 
 
 # ----------------------------------------------------------------------------- the section
+_CAPTIONS = {"relative_orbits": "Relative orbits of the rotor in its stator at bearings A and B "
+                                "(seed Figs 5.50, 5.51), with the catcher clearance circle",
+             "bha_orbits": "BHA (stator) orbits at A and B (seed Figs 5.52, 5.53)",
+             "absolute_orbits": "Absolute rotor orbits at A and B",
+             "axial_clearance": "Relative axial displacement against the catcher clearance "
+                                "(seed Fig 5.55)",
+             "controller_voltage": "Controller voltage per axis (seed Fig 5.56)",
+             "coil_current": "Coil current per axis (seed Fig 5.57)",
+             "amplifier_voltage": "Amplifier voltage per axis (seed Fig 5.58)",
+             "actuator_force": "Actuator force per axis (seed Fig 5.59)"}
+
+
+def _caption(name: str, scenario: str, clearance: float, scenarios: list[str]) -> str:
+    """A levitation figure's caption: what it shows and of which scenario (the figures of the
+    record, named ``amb_<kind>``)."""
+    kind = name.removeprefix("amb_")
+    if kind == "orbits_all_scenarios":
+        return (f"Relative orbits of the {len(scenarios)} scenarios ({', '.join(scenarios)}) "
+                f"at bearings A and B: to the {clearance * 1e3:.3g} mm catcher clearance circle "
+                "(top) and zoomed (bottom)")
+    text = _CAPTIONS.get(kind, kind.replace("_", " "))
+    if kind in ("relative_orbits", "axial_clearance"):
+        text += f" ({clearance * 1e3:.3g} mm)"
+    return text + (f"; scenario {scenario}" if scenario else "")
+
+
 def _gains_table(doc: Doc, res) -> None:
     seed = next((c for c in res.candidates if c["name"] == "table_5_7"), None)
     acc = next((c for c in res.candidates if c["name"] == res.accepted), None)
@@ -306,9 +336,11 @@ def render_section(doc: Doc, outcome, out_dir: Path) -> None:
           f"{v['bha_motion']}; {v['simulated_time_s']:.3g} s per scenario at a "
           f"{v['time_step_s']:.2g} s step. " + _limits_paragraph(v))
     figs = dict(res.figures) or draw_figures(res, out_dir)
+    shown = "nominal" if "nominal" in res.runs else next(iter(res.runs), "")
     for name, p in figs.items():
         if not name.startswith("flexible_"):
-            embed_figure(doc, p, out_dir, Path(p).stem.replace("_", " "))
+            embed_figure(doc, p, out_dir, _caption(name, shown, v["catcher_clearance_m"],
+                                                   list(res.runs)))
     if res.rotordynamics is not None:
         flexible_figures(res.rotordynamics, doc, out_dir,
                          figures={k[len("flexible_"):]: p for k, p in figs.items()

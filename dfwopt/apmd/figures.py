@@ -26,7 +26,7 @@ def draw_figures(res, out_dir: Path) -> dict:
                                                range(run.axial_velocity.shape[0])]
     j = names.index(res.primary_scenario) if res.primary_scenario in names else 0
     out = {}
-    fig, ax = subplots(2, 1, figsize=(7, 5), sharex=True)
+    fig, ax = subplots(2, 1, figsize=(7, 5), sharex=True, layout="constrained")
     ax[0].plot(bare.t, bare.axial_velocity[0] * 1e3, lw=0.6, label="before (bare BHA)")
     ax[0].plot(run.t, run.axial_velocity[j] * 1e3, lw=0.8,
                label=f"after ({chosen.name}, {names[j]})")
@@ -36,7 +36,7 @@ def draw_figures(res, out_dir: Path) -> dict:
     ax[1].set_ylabel("bit speed [rpm]")
     out["velocities"] = _finish(fig, ax, Path(out_dir) / "apmd_velocities.png")
     rel = run.proof_mass_displacement[:, 0]
-    fig, ax = subplots(4, 1, figsize=(7, 8), sharex=True)
+    fig, ax = subplots(4, 1, figsize=(7, 8), sharex=True, layout="constrained")
     for k, lab in enumerate(names[:rel.shape[0]]):
         r = np.nan_to_num(rel[k])
         i, v = loop_response(chosen.loop, run.t, r)
@@ -45,10 +45,13 @@ def draw_figures(res, out_dir: Path) -> dict:
         ax[1].plot(run.t, i, lw=0.7)
         ax[2].plot(run.t, f * 1e-3, lw=0.7)
         ax[3].plot(run.t, v, lw=0.7)
-    ax[0].axhline(res.catcher_clearance * 1e3, c="k", ls="--", lw=0.8)
-    for lim, a in ((res.current_limit, ax[1]), (res.voltage_limit, ax[3])):
-        a.axhline(lim, c="k", ls="--", lw=0.8)
+    ax[0].axhline(res.catcher_clearance * 1e3, c="k", ls="--", lw=0.8,
+                  label=f"catcher clearance {res.catcher_clearance * 1e3:.3g} mm")
+    for lim, a, what in ((res.current_limit, ax[1], "I_sat"),
+                         (res.voltage_limit, ax[3], "amplifier limit")):
+        a.axhline(lim, c="k", ls="--", lw=0.8, label=f"{what} +/- {lim:.3g}")
         a.axhline(-lim, c="k", ls="--", lw=0.8)
+        a.legend(fontsize=7, loc="upper right")
     ax[0].set_ylabel("|relative disp.| [mm]")
     ax[0].set_yscale("log")
     ax[1].set_ylabel("coil current [A]")

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dfwopt.core.recording import save_figure, subplots
+from dfwopt.core.recording import clearance_circle, save_figure, subplots
 
 __all__ = ["draw_figures", "orbit_caption", "history_caption", "plot_drop_orbits",
            "plot_drop_histories"]
@@ -13,21 +13,25 @@ __all__ = ["draw_figures", "orbit_caption", "history_caption", "plot_drop_orbits
 
 def plot_drop_orbits(path: Path, runs, clearance: float, title: str = "") -> Path:
     """Orbits of the rotor at A and B relative to the housing [mm], one column per drop
-    (``runs``: ``[(label, DropRun)]``), the clearance circle dashed."""
-    fig, axes = subplots(2, len(runs), figsize=(4.0 * len(runs), 7.6), squeeze=False,
+    (``runs``: ``[(label, DropRun)]``), each trace labelled (bearing, drop, whirl class), the
+    catcher clearance circle (radius ``clearance`` [m]) dashed; equal aspect."""
+    fig, axes = subplots(2, len(runs), figsize=(4.4 * len(runs), 8.4), squeeze=False,
                          layout="constrained")
-    th = np.linspace(0, 2 * np.pi, 200)
     for j, (label, r) in enumerate(runs):
         for i, (name, orb) in enumerate((("A", r.orbit_a), ("B", r.orbit_b))):
             ax = axes[i, j]
-            ax.plot(orb[:, 0] * 1e3, orb[:, 1] * 1e3, lw=0.5)
-            ax.plot(clearance * 1e3 * np.cos(th), clearance * 1e3 * np.sin(th), "k--", lw=0.8)
-            ax.set_aspect("equal")
             w = r.whirl_a if name == "A" else r.whirl_b
-            ax.set_title(f"{label}\n{name}: {w.kind}"
-                         + (f" ({w.direction})" if w.direction else ""), fontsize=8)
+            kind = w.kind + (f" ({w.direction})" if w.direction else "")
+            ax.plot(orb[:, 0] * 1e3, orb[:, 1] * 1e3, lw=0.5,
+                    label=f"rotor at catcher {name}, {label}: {kind}")
+            clearance_circle(ax, clearance, label=f"clearance {clearance * 1e3:.3g} mm")
+            ax.set_aspect("equal", "datalim")
+            ax.set_title(f"{label}, catcher {name}", fontsize=8)
             ax.set_xlabel("x [mm]")
             ax.set_ylabel("y [mm]")
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16),
+                      frameon=False)
     if title:
         fig.suptitle(title, fontsize=9)
     return save_figure(fig, path)

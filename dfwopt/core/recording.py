@@ -110,6 +110,19 @@ def clearance_circle(ax, radius_m: float, *, label: str | None = None, **kwargs)
     return line
 
 
+def _drawn_tick_labels(axis):
+    """The tick labels the last draw of ``axis`` drew: those of ticks inside its view
+    interval (the pool of tick artists keeps others, never drawn)."""
+    try:
+        ticks = axis._update_ticks()       # what Axis.draw draws (matplotlib >= 3.1)
+    except AttributeError:                 # pragma: no cover
+        ticks = axis.get_major_ticks() + axis.get_minor_ticks()
+    out = []
+    for t in ticks:
+        out += [lab for lab in (t.label1, t.label2) if lab.get_visible()]
+    return out
+
+
 def _texts(fig):
     """Every visible, non-empty text artist of ``fig`` with a name saying where it is."""
     out = []
@@ -124,7 +137,7 @@ def _texts(fig):
         out += [(f"{tag} title", t) for t in (ax.title, ax._left_title, ax._right_title)]
         for axis, name in ((ax.xaxis, "x"), (ax.yaxis, "y")):
             out.append((f"{tag} {name} label", axis.label))
-            out += [(f"{tag} {name} tick label", t) for t in axis.get_ticklabels(which="both")]
+            out += [(f"{tag} {name} tick label", t) for t in _drawn_tick_labels(axis)]
             out.append((f"{tag} {name} offset", axis.get_offset_text()))
         if ax.get_legend() is not None:
             out += [(f"{tag} legend", t) for t in ax.get_legend().get_texts()]

@@ -67,7 +67,8 @@ def plot_orbits(path: Path, cases, node_of, clearance_of, *, title: str = "",
     ``cases``: ``[(label, DesignRuns, run index)]``; ``node_of(label, runs) -> [(panel title,
     node)]``; ``clearance_of(runs, node) -> c [m]``; ``t_from``: plot from this time [s]."""
     panels = node_of(cases[0][0], cases[0][1])
-    fig, axes = subplots(1, len(panels), figsize=(4.2 * len(panels), 4.2), squeeze=False)
+    fig, axes = subplots(1, len(panels), figsize=(4.2 * len(panels), 4.6), squeeze=False,
+                         layout="constrained")
     th = np.linspace(0, 2 * math.pi, 200)
     for j, (ptitle, _) in enumerate(panels):
         ax = axes[0, j]
@@ -76,12 +77,13 @@ def plot_orbits(path: Path, cases, node_of, clearance_of, *, title: str = "",
             n = dict(node_of(label, runs))[ptitle]
             r = runs.result
             w = r.t >= (t_from if t_from is not None else 0.0)
-            ax.plot(1e3 * r.lateral_x[p, n, w], 1e3 * r.lateral_y[p, n, w], lw=0.6, label=label)
+            ax.plot(1e3 * r.lateral_x[p, n, w], 1e3 * r.lateral_y[p, n, w], lw=0.6,
+                    label=f"{label} at the {ptitle}")
             c_drawn = clearance_of(runs, n)
         if c_drawn is not None:
             ax.plot(1e3 * c_drawn * np.cos(th), 1e3 * c_drawn * np.sin(th), "k--", lw=0.8,
-                    label="clearance")
-        ax.set_aspect("equal")
+                    label=f"clearance {1e3 * c_drawn:.3g} mm")
+        ax.set_aspect("equal", "datalim")
         ax.set_xlabel("u_x [mm]")
         ax.set_ylabel("u_y [mm]")
         ax.set_title(ptitle)
@@ -97,7 +99,7 @@ def plot_axial(path: Path, cases, *, zoom: tuple[float, float] | None = None,
     5.39-5.42); ``zoom`` = (t0, t1) adds a zoomed column. ``cases``: ``[(label, result, run
     index)]`` with a :class:`~dfwopt.sim.fem.FEMSimResult`."""
     ncol = 2 if zoom else 1
-    fig, axes = subplots(2, ncol, figsize=(6 * ncol, 6), squeeze=False)
+    fig, axes = subplots(2, ncol, figsize=(6 * ncol, 6), squeeze=False, layout="constrained")
     for label, r, p in cases:
         for col in range(ncol):
             w = np.ones(r.t.size, bool) if col == 0 else (r.t >= zoom[0]) & (r.t <= zoom[1])

@@ -10,7 +10,7 @@ from typing import Sequence
 
 import numpy as np
 
-from dfwopt.core.recording import save_figure, subplots
+from dfwopt.core.recording import clearance_circle, save_figure, subplots
 from dfwopt.core.units import rad_s_to_rpm
 
 __all__ = ["plot_time_histories", "plot_orbits", "CHANNELS"]
@@ -52,7 +52,7 @@ def plot_time_histories(result, runs: Sequence[int] | None = None,
     t = result.t
     sel = np.ones(t.size, bool) if t_range is None else (t >= t_range[0]) & (t <= t_range[1])
     fig, axes = subplots(len(channels), 1, figsize=(7.5, 1.8 * len(channels) + 0.6),
-                         sharex=True, squeeze=False)
+                         sharex=True, squeeze=False, layout="constrained")
     for k, i in enumerate(runs):
         lab = labels[k] if labels is not None else \
             f"run {i}, {rad_s_to_rpm(result.speed_rad_s[i]):.0f} rpm"
@@ -67,28 +67,33 @@ def plot_time_histories(result, runs: Sequence[int] | None = None,
     axes[-1, 0].set_xlabel("time [s]")
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
     return save_figure(fig, Path(path), dpi=120, tight=False)
 
 
 def plot_orbits(result, runs: Sequence[int] | None = None, labels: Sequence[str] | None = None,
                 path: str | Path = "orbits.png", clearance_m: float | None = None,
-                t_from: float = 0.0):
-    """Lateral orbits (y, z) [mm] of ``runs`` (seed Figs 5.43-5.44), with the clearance circle."""
+                t_from: float = 0.0, title: str | None = None):
+    """Lateral orbits (y, z) [mm] of ``runs`` (seed Figs 5.43-5.44), each a labelled trace
+    (default "run i, <rpm> rpm"), with the clearance circle of radius ``clearance_m`` [m]
+    (labelled with its radius); equal aspect, from ``t_from`` [s]."""
     runs = list(range(result.lateral_y.shape[0])) if runs is None else list(runs)
+    if labels is not None and len(labels) != len(runs):
+        raise ValueError(f"labels: expected {len(runs)} labels, got {len(labels)}")
     sel = result.t >= t_from
-    fig, ax = subplots(figsize=(4.8, 4.8))
+    fig, ax = subplots(figsize=(5.2, 5.6), layout="constrained")
     for k, i in enumerate(runs):
-        lab = labels[k] if labels is not None else f"run {i}"
+        lab = labels[k] if labels is not None else \
+            f"run {i}, {rad_s_to_rpm(result.speed_rad_s[i]):.0f} rpm"
         ax.plot(result.lateral_y[i][sel] * 1e3, result.lateral_z[i][sel] * 1e3, lw=0.6,
                 label=lab)
     if clearance_m:
-        a = np.linspace(0, 2 * np.pi, 200)
-        ax.plot(clearance_m * 1e3 * np.cos(a), clearance_m * 1e3 * np.sin(a), "k--", lw=0.8,
-                label="clearance")
-    ax.set_aspect("equal")
+        clearance_circle(ax, clearance_m)
+    ax.set_aspect("equal", "datalim")
+    ax.locator_params(nbins=6)
     ax.set_xlabel("y [mm]")
     ax.set_ylabel("z [mm]")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
+    ax.grid(alpha=0.3)
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), frameon=False)
     return save_figure(fig, Path(path), dpi=120, tight=False)
