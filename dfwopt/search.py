@@ -362,11 +362,13 @@ def quiet_optuna():
 
 
 class _Progress:
-    """tqdm bar on stderr: trials done (of the target), best value, ETA."""
+    """tqdm bar on stderr: trials done (of the target), the best feasible value named as what
+    it is (``shown``: name, unit, format; e.g. ``best robust abscissa=-0.317 1/s``), ETA."""
 
     def __init__(self, study: optuna.Study, total: int | None, initial: int, desc: str,
-                 enabled: bool):
+                 enabled: bool, shown: tuple[str, str, str] | None = None):
         self.study = study
+        self.name, self.unit, self.format = shown or ("best objective", "", ".4g")
         self.bar = None
         if enabled:
             from tqdm.auto import tqdm
@@ -381,7 +383,9 @@ class _Progress:
             self.best = values[0]
         self.bar.update(n)
         if math.isfinite(self.best):
-            self.bar.set_postfix_str(f"best={self.best:.4g}", refresh=False)
+            unit = f" {self.unit}" if self.unit else ""
+            self.bar.set_postfix_str(f"{self.name}={self.best:{self.format}}{unit}",
+                                     refresh=False)
 
     def close(self) -> None:
         if self.bar is not None:
@@ -394,7 +398,8 @@ Objective = Callable[[list[dict]], list[tuple[Sequence[float], Mapping[str, floa
 def run_trials(study: optuna.Study,
                distributions: Mapping[str, optuna.distributions.BaseDistribution],
                evaluate: Objective, *, n_trials: int | None = None, target: int | None = None,
-               batch: int = 1, progress: bool = True, desc: str = "search") -> int:
+               batch: int = 1, progress: bool = True, desc: str = "search",
+               shown: tuple[str, str, str] | None = None) -> int:
     """Run trials of ``study`` in an ask/tell loop; return how many this call finished.
 
     Parameters
@@ -418,6 +423,10 @@ def run_trials(study: optuna.Study,
         as such; TPE's constant liar).
     progress : bool
         Show a tqdm bar on stderr.
+    shown : (name, unit, format), optional
+        How the bar names the best feasible value of a single objective, its unit and its
+        format spec, e.g. ``("best robust abscissa", "1/s", "+.3f")`` (the report's format
+        of the same number); default ``("best objective", "", ".4g")``.
 
     Notes
     -----
@@ -436,7 +445,8 @@ def run_trials(study: optuna.Study,
     todo = n_trials if n_trials is not None else max(0, target - done0)
     if target is not None:
         todo = min(todo, max(0, target - done0))
-    bar = _Progress(study, total=(done0 + todo), initial=done0, desc=desc, enabled=progress)
+    bar = _Progress(study, total=(done0 + todo), initial=done0, desc=desc, enabled=progress,
+                    shown=shown)
     me = _worker_id()
     finished = attempted = 0
     pending: list = []

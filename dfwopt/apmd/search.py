@@ -107,7 +107,8 @@ def search_apmd(spec: APMDSpec, amb: AMBSpec, Mb: float, k_c: float, tau: float,
     n_max = max_modules(spec, Mb, module_mass)
     search.run_trials(study, design_space(spec, n_max),
                       linear_objective(spec, amb, Mb, k_c, tau, module_mass, omega_d),
-                      target=n_trials, progress=progress, desc="apmd")
+                      target=n_trials, progress=progress, desc="apmd",
+                      shown=("best abscissa", "1/s", "+.3f"))
     return rank_trials(spec, amb, module_mass, study.get_trials(deepcopy=False)), n_max
 
 

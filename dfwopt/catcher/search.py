@@ -108,7 +108,8 @@ def search_catchers(spec: CatcherSpec, amb_spec, model, motion, *, storage: str,
         study.set_user_attr("dfwopt_target", int(n_trials))
         ran = search.run_trials(study, _space(spec, clearance_bounds), evaluate,
                                 target=n_trials, batch=_BATCH, progress=progress,
-                                desc="catcher search")
+                                desc="catcher search",
+                                shown=("least peak load / C_0 passing", "", ".3g"))
         trials = [t for t in study.get_trials(deepcopy=False)
                   if t.state == optuna.trial.TrialState.COMPLETE]
 
