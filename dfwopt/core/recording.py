@@ -132,7 +132,9 @@ def _texts(fig):
     out += [("figure text", t) for t in fig.texts if t not in sup]
     for leg in fig.legends:
         out += [("figure legend", t) for t in leg.get_texts()]
-    for k, ax in enumerate(fig.axes):
+    axes = list({id(a): a for ax in fig.axes
+                 for a in (ax, *getattr(ax, "child_axes", ()))}.values())
+    for k, ax in enumerate(axes):     # secondary axes (child axes) included
         tag = f"axes {k}"
         out += [(f"{tag} title", t) for t in (ax.title, ax._left_title, ax._right_title)]
         for axis, name in ((ax.xaxis, "x"), (ax.yaxis, "y")):
