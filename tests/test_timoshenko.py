@@ -1,5 +1,6 @@
 """Tests of dfwopt.models.timoshenko: ROSS golden matrices, closed-form frequencies, gyroscopics,
-the one assembler and the distributed (mud) matrix.
+the one assembler, the distributed (mud) matrix and the axial-load (geometric) stiffness
+(Euler's and Engesser's buckling loads, frequencies under axial load).
 
 DOF mapping to ROSS: ROSS 2.3.0's ``ShaftElement`` orders each node ``x, y, z, alpha, beta,
 theta`` (alpha about x, beta about y, theta torsion), node 0 then node 1, with the same signs
@@ -17,7 +18,7 @@ import pytest
 import scipy.linalg as sla
 
 from dfwopt.models.timoshenko import (DOF_NAMES, ElementMatrices, assemble, distributed_matrix,
-    element_matrices, section_properties, shear_coefficient)
+    element_matrices, geometric_stiffness, section_properties, shear_coefficient)
 
 GOLDEN = Path(__file__).parent / "data" / "ross_shaft_element.json"
 E, G_S, RHO = 207e9, 79.3e9, 7850.0
@@ -294,3 +295,95 @@ def test_distributed_matrix_integrates_rigid_motions_exactly():
     assert np.count_nonzero(only) == 4 and np.all(only[np.ix_(t, t)] > 0)
     with pytest.raises(ValueError, match="^lateral"):
         distributed_matrix(L, lateral=-1.0)
+
+
+# --------------------------------------------------------------------------------------------
+# axial-load (geometric, P-delta) stiffness
+# --------------------------------------------------------------------------------------------
+
+def _shape_derivatives(xi, L, p):
+    """d/dz of the interdependent Timoshenko translation shape functions (Friswell et al.
+    2010, eq 5.104: the same functions give the element's translational mass)."""
+    return np.array([(-6 * xi + 6 * xi**2 - p) / L, 1 - 4 * xi + 3 * xi**2 + p * (1 - 2 * xi) / 2,
+                     (6 * xi - 6 * xi**2 + p) / L, -2 * xi + 3 * xi**2 + p * (-1 + 2 * xi) / 2]
+                    ) / (1 + p)
+
+
+def test_geometric_stiffness_closed_form_and_structure():
+    L, D, d = 2.0, 0.18, 0.076
+    # Phi = 0: the classical N/(30 L) [[36, 3L, -36, 3L], [3L, 4L^2, -3L, -L^2], ...]
+    kg = geometric_stiffness(L, D, d, E, G_S, 1.0, math.inf)
+    xz = np.ix_([0, 4, 6, 10], [0, 4, 6, 10])
+    ref = np.array([[36, 3 * L, -36, 3 * L], [3 * L, 4 * L**2, -3 * L, -L**2],
+                    [-36, -3 * L, 36, -3 * L], [3 * L, -L**2, -3 * L, 4 * L**2]]) / (30 * L)
+    np.testing.assert_allclose(kg[xz], ref, rtol=1e-14, atol=1e-16)
+    # with shear: N integral of N_w'^T N_w' (Gauss, exact for the quartic integrand)
+    A, I, _ = section_properties(D, d)
+    kappa = shear_coefficient(D, d, E / (2 * G_S) - 1)
+    p = 12 * E * I / (kappa * G_S * A * L * L)
+    x, w = np.polynomial.legendre.leggauss(6)
+    dN = [_shape_derivatives(0.5 * (xi + 1), L, p) for xi in x]
+    exact = sum(0.5 * wi * L * np.outer(n, n) for wi, n in zip(w, dN))
+    kg = geometric_stiffness(L, D, d, E, G_S, 3.5e4)
+    np.testing.assert_allclose(kg[xz], 3.5e4 * exact, rtol=1e-12)
+    # the y-z plane is the same with the rotations negated; nothing axially or torsionally
+    S = np.diag([1.0, -1.0, 1.0, -1.0])
+    yz = np.ix_([1, 3, 7, 9], [1, 3, 7, 9])
+    np.testing.assert_allclose(kg[yz], S @ kg[xz] @ S, rtol=1e-15)
+    assert np.abs(kg[[2, 5, 8, 11]]).max() == 0 and np.abs(kg[:, [2, 5, 8, 11]]).max() == 0
+    np.testing.assert_array_equal(kg, kg.T)
+    # linear in N; rigid translations unstrained, a rigid rotation about node 1 is not: the
+    # end shear of the P-delta moment N theta
+    np.testing.assert_allclose(geometric_stiffness(L, D, d, E, G_S, -2.0), -2.0 * kg / 3.5e4,
+                               rtol=1e-15)
+    t = np.zeros(12)
+    t[[0, 6]] = 1.0
+    assert np.abs(kg @ t).max() < 1e-9
+    r = np.zeros(12)
+    r[[4, 10]], r[6] = 1.0, L                               # theta_y = 1, u_x = z
+    f = geometric_stiffness(L, D, d, E, G_S, 1.0) @ r
+    assert f[6] == pytest.approx(1.0, rel=1e-12) and f[0] == pytest.approx(-1.0, rel=1e-12)
+    with pytest.raises(ValueError, match="^axial_force"):
+        geometric_stiffness(L, D, d, E, G_S, math.nan)
+
+
+def _column(n, L, D, d, kappa=None):
+    """A column of n elements (the x-z plane), pinned-pinned: (K, K_g per N of tension, M)."""
+    M, K, _ = _assemble(n, L, D, d, kappa)
+    kg = geometric_stiffness(L / n, D, d, E, G_S, 1.0, kappa)
+    (Kg,) = assemble(6 * (n + 1), [(e, e + 1) for e in range(n)], [(kg,)] * n)
+    keep = _dofs(n, ["u_x", "theta_y"], drop=[0, 6 * n])
+    sub = np.ix_(keep, keep)
+    return K[sub], Kg[sub], M[sub]
+
+
+@pytest.mark.parametrize("kappa, L", [(math.inf, 12.0), (None, 12.0), (None, 0.8)])
+def test_pinned_pinned_buckling_load(kappa, L):
+    """Euler's P_E = pi^2 E I / L^2 (no shear) and Engesser's P_E / (1 + P_E/(kappa G A)) with
+    shear (a stubby column: 13 % below Euler), within 0.5 % on 16 elements."""
+    D, d = 0.18, 0.076
+    K, Kg, _ = _column(16, L, D, d, kappa)
+    P = 1.0 / sla.eigh(Kg, K, eigvals_only=True)[-1]    # K - P Kg singular: compression P
+    A, I, _ = section_properties(D, d)
+    PE = math.pi**2 * E * I / L**2
+    k = math.inf if kappa is not None else shear_coefficient(D, d, E / (2 * G_S) - 1)
+    exact = PE / (1 + PE / (k * G_S * A))
+    assert P == pytest.approx(exact, rel=5e-3)
+    if L < 2:
+        assert exact < 0.9 * PE                          # a real shear check
+    assert P > exact * (1 - 1e-9)                        # consistent elements: from above
+
+
+@pytest.mark.parametrize("load", [0.25, 0.5, 0.75])
+def test_frequency_under_axial_load(load):
+    """The first bending frequency of a pinned-pinned Rayleigh beam under compression P:
+    f^2 = f0^2 (1 - P/P_cr) (the mode is the same sine; rotary inertia cancels), within 0.5 %,
+    and tension raises it by the same law."""
+    n, L, D, d = 24, 12.0, 0.18, 0.076
+    K, Kg, M = _column(n, L, D, d, math.inf)
+    A, I, _ = section_properties(D, d)
+    Pcr = math.pi**2 * E * I / L**2
+    f0 = sla.eigh(K, M, eigvals_only=True)[0]
+    for sign in (-1.0, 1.0):                              # compression, tension
+        f = sla.eigh(K + sign * load * Pcr * Kg, M, eigvals_only=True)[0]
+        assert f / f0 == pytest.approx(1 + sign * load, rel=5e-3)

@@ -45,6 +45,27 @@ mass ``rho A L / 6 [[2, 1], [1, 2]]``); torsionally the shaft element (``G J / L
 bending planes are uncoupled in M and K (uniform straight beam, no prestress); G couples only
 the planes. ``Phi = 0`` (``shear_coefficient=math.inf``) gives the Euler-Bernoulli element with
 rotary inertia (Rayleigh beam).
+
+Axial-load (geometric, P-delta) stiffness (:func:`geometric_stiffness`)
+-----------------------------------------------------------------------
+A static axial force N (tension > 0) adds ``N K_g`` to the bending stiffness of both planes:
+the consistent geometric stiffness ``K_g = integral N_w'^T N_w' dz`` of the element's own
+interdependent (Timoshenko) translation shape functions (the work of N on the slope of the
+centreline; Przemieniecki 1968, *Theory of Matrix Structural Analysis*, ch. 15, the formula the
+seed's sec 3.3 cites through Khulief et al.)::
+
+    N / ((1 + Phi)^2 L) [[ a,     L/10,  -a,    L/10 ],
+                         [ L/10,  b L^2, -L/10, -c L^2],
+                         [ -a,   -L/10,   a,   -L/10 ],
+                         [ L/10, -c L^2, -L/10,  b L^2]]
+
+with ``a = 6/5 + 2 Phi + Phi^2``, ``b = 2/15 + Phi/6 + Phi^2/12``, ``c = 1/30 + Phi/6 +
+Phi^2/12``; ``Phi = 0`` is the classical ``N/(30 L) [[36, 3L, -36, 3L], ...]``. Rigid
+translations leave it unstrained, a rigid rotation does not (the P-delta moment). Its buckling
+load is Engesser's ``P_E / (1 + P_E / (kappa G A))`` in the limit of a fine mesh. Only the
+bending planes get it: the torsional (Wagner) term ``N I_p / (A L)`` is of order
+``N / (G A)`` (< 1e-4 of the torsional stiffness for a drill collar) and is left out, so
+the axial and torsional blocks stay those of the unloaded element.
 """
 from __future__ import annotations
 
@@ -54,7 +75,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["DOF_NAMES", "ElementMatrices", "shear_coefficient", "element_matrices",
-           "section_properties", "distributed_matrix", "assemble"]
+           "geometric_stiffness", "section_properties", "distributed_matrix", "assemble"]
 
 #: Names of the six DOFs of a node, in their order.
 DOF_NAMES = ("u_x", "u_y", "u_z", "theta_x", "theta_y", "theta_z")
@@ -179,6 +200,30 @@ def _plane_matrices(L, EI, rhoA, rhoI, phi):
     return K, Mt, R
 
 
+def _shear_parameter(length, outer_diameter, inner_diameter, youngs_modulus, shear_modulus,
+                     shear_coefficient):
+    """Checked ``(L, D, d, E, G, Phi)`` of an element: Phi = 12 E I / (kappa G A L^2) (Friswell
+    et al. 2010 eq 5.102), kappa Cowper's from ``nu = E/(2G) - 1`` unless given (``math.inf``:
+    Phi = 0)."""
+    L = _real(length, "length")
+    if not math.isfinite(L):
+        raise ValueError(f"length: must be finite, got {L!r}")
+    D, d = _diameters(outer_diameter, inner_diameter)
+    E = _real(youngs_modulus, "youngs_modulus")
+    Gs = _real(shear_modulus, "shear_modulus")
+    if shear_coefficient is None:
+        nu = E / (2.0 * Gs) - 1.0
+        if not -1.0 < nu <= 0.5:
+            raise ValueError(f"shear_modulus: E/(2G) - 1 = {nu:.4g} is not a Poisson ratio in "
+                             "(-1, 0.5]; give shear_coefficient explicitly")
+        kappa = _cowper(D, d, nu)
+    else:
+        kappa = _real(shear_coefficient, "shear_coefficient")
+    A, I, _ = section_properties(D, d)
+    phi = 0.0 if math.isinf(kappa) or math.isinf(Gs) else 12.0 * E * I / (kappa * Gs * A * L * L)
+    return L, D, d, E, Gs, phi
+
+
 def element_matrices(length, outer_diameter, inner_diameter, youngs_modulus, shear_modulus,
                      density, shear_coefficient=None) -> ElementMatrices:
     """Mass, stiffness and gyroscopic matrices of one uniform Timoshenko shaft element.
@@ -202,23 +247,10 @@ def element_matrices(length, outer_diameter, inner_diameter, youngs_modulus, she
     ElementMatrices
         (12, 12) arrays in the DOF order of :data:`DOF_NAMES`, node 1 then node 2.
     """
-    L = _real(length, "length")
-    if not math.isfinite(L):
-        raise ValueError(f"length: must be finite, got {L!r}")
-    D, d = _diameters(outer_diameter, inner_diameter)
-    E = _real(youngs_modulus, "youngs_modulus")
-    Gs = _real(shear_modulus, "shear_modulus")
+    L, D, d, E, Gs, phi = _shear_parameter(length, outer_diameter, inner_diameter,
+                                           youngs_modulus, shear_modulus, shear_coefficient)
     rho = _real(density, "density")
-    if shear_coefficient is None:
-        nu = E / (2.0 * Gs) - 1.0
-        if not -1.0 < nu <= 0.5:
-            raise ValueError(f"shear_modulus: E/(2G) - 1 = {nu:.4g} is not a Poisson ratio in "
-                             "(-1, 0.5]; give shear_coefficient explicitly")
-        kappa = _cowper(D, d, nu)
-    else:
-        kappa = _real(shear_coefficient, "shear_coefficient")
     A, I, J = section_properties(D, d)
-    phi = 0.0 if math.isinf(kappa) or math.isinf(Gs) else 12.0 * E * I / (kappa * Gs * A * L * L)
     Kb, Mt, R = _plane_matrices(L, E * I, rho * A, rho * I, phi)
 
     M = np.zeros((12, 12))
@@ -238,6 +270,55 @@ def element_matrices(length, outer_diameter, inner_diameter, youngs_modulus, she
     G[np.ix_(_YZ, _XZ)] = -rho * J * (_S @ R)
     G[np.ix_(_XZ, _YZ)] = rho * J * (R @ _S)
     return ElementMatrices(mass=M, stiffness=K, gyroscopic=G)
+
+
+def geometric_stiffness(length, outer_diameter, inner_diameter, youngs_modulus, shear_modulus,
+                        axial_force=1.0, shear_coefficient=None) -> np.ndarray:
+    """Axial-load (geometric, P-delta) stiffness of one element under a constant axial force.
+
+    The consistent geometric stiffness of the element's interdependent Timoshenko shape
+    functions, ``N integral N_w'^T N_w' dz`` in each bending plane (module docstring:
+    Przemieniecki 1968, ch. 15, with shear; seed sec 3.3), zero in the axial and torsional
+    blocks. Added to :attr:`ElementMatrices.stiffness` it gives the stiffness of the loaded
+    element: tension (N > 0) stiffens it, compression (N < 0) softens it; ``K + N K_g`` is
+    singular at the buckling load.
+
+    Parameters
+    ----------
+    length : float
+        Element length L [m] > 0.
+    outer_diameter, inner_diameter : float
+        D > d >= 0 [m].
+    youngs_modulus, shear_modulus : float
+        E, G [Pa] > 0 (only for the shear parameter Phi).
+    axial_force : float
+        Static axial force N [N], tension positive (default 1: the matrix per newton).
+    shear_coefficient : float, optional
+        kappa, as in :func:`element_matrices` (``math.inf``: Phi = 0, the Euler-Bernoulli
+        ``N/(30 L) [[36, 3L, -36, 3L], ...]``).
+
+    Returns
+    -------
+    (12, 12) ndarray
+        Symmetric, in the DOF order of :data:`DOF_NAMES` [N/m, N, N m].
+    """
+    L, _, _, _, _, p = _shear_parameter(length, outer_diameter, inner_diameter, youngs_modulus,
+                                        shear_modulus, shear_coefficient)
+    N = _real(axial_force, "axial_force", positive=False)
+    if not math.isfinite(N):
+        raise ValueError(f"axial_force: must be finite, got {N!r}")
+    a = 6.0 / 5.0 + 2.0 * p + p * p
+    b = (2.0 / 15.0 + p / 6.0 + p * p / 12.0) * L * L
+    c = -(1.0 / 30.0 + p / 6.0 + p * p / 12.0) * L * L
+    h = L / 10.0
+    Kg = N / ((1.0 + p) ** 2 * L) * np.array([[a, h, -a, h],
+                                              [h, b, -h, c],
+                                              [-a, -h, a, -h],
+                                              [h, c, -h, b]])
+    out = np.zeros((12, 12))
+    for idx, S in ((_XZ, np.eye(4)), (_YZ, _S)):
+        out[np.ix_(idx, idx)] = S @ Kg @ S
+    return out
 
 
 def distributed_matrix(length, axial=0.0, torsional=0.0, lateral=0.0) -> np.ndarray:
