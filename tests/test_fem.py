@@ -11,8 +11,8 @@ import scipy.linalg as sla
 from dfwopt.numerics import dde
 from dfwopt.core.errors import ProblemError
 from dfwopt.core.schema import build
-from dfwopt.models.fem.assembly import (IN, AXIAL, LATERAL, TORSIONAL, Attachment, Damping,
-    FEMSpec, PointMass, ReducedModel, Section, Stabiliser, assemble, default_cutoff_hz,
+from dfwopt.models.fem.assembly import (IN, AXIAL, LATERAL, TORSIONAL, Attachment, AxialLoad,
+    Damping, FEMSpec, PointMass, ReducedModel, Section, Stabiliser, assemble, default_cutoff_hz,
     drill_pipe_length, first_flexible_hz, lumped_equivalent_section, seed_bha_spec,
     seed_drillstring_spec)
 from dfwopt.models.fem.linear import (bit_reduction, bit_transfer, onset_speed, pdc_model,
@@ -25,6 +25,8 @@ from dfwopt.core.units import rpm_to_rad_s
 from dfwopt.models.timoshenko import section_properties
 
 BIT = PDCBit()
+#: the unloaded string (no geometric stiffness): for the closed forms of an unloaded beam
+UNLOADED = AxialLoad(geometric_stiffness=False)
 
 
 def _rpm(w):
@@ -83,8 +85,13 @@ def test_dof_conventions_and_boundaries():
     ds = assemble(seed_drillstring_spec(8, 8))
     assert ds.dof_map[ds.top_node, 5] == -1 and ds.n_rigid == 1
     assert assemble(seed_bha_spec(8, hook_stiffness=1e5)).n_rigid == 0
-    assert assemble(seed_bha_spec(8, top_lateral="free")).n_rigid == 3    # + tilts about bit
-    assert assemble(seed_bha_spec(8, top_lateral="free", bit_lateral="free")).n_rigid == 5
+    # unloaded, a laterally free end adds tilts about the other (and translations); under the
+    # static axial load a tilt is no rigid motion (the P-delta moment), a translation is
+    free = dict(top_lateral="free", axial_load=UNLOADED)
+    assert assemble(seed_bha_spec(8, **free)).n_rigid == 3                 # + tilts about bit
+    assert assemble(seed_bha_spec(8, bit_lateral="free", **free)).n_rigid == 5
+    assert assemble(seed_bha_spec(8, top_lateral="free")).n_rigid == 1
+    assert assemble(seed_bha_spec(8, top_lateral="free", bit_lateral="free")).n_rigid == 3
 
 
 def test_axial_torsional_frequencies_closed_form():
@@ -200,12 +207,151 @@ def test_structural_damping_is_stated_ratio():
 
 
 # --------------------------------------------------------------------------------------------
+# the static axial load: geometric stiffness, neutral point, buckling
+# --------------------------------------------------------------------------------------------
+
+def test_geometric_stiffness_is_on_by_default_and_lateral_only():
+    """Every FEM model carries the geometric stiffness of its static load (W_0 = 100 kN by
+    default, 1,200 kg/m^3 mud); it changes only the lateral block: M, C, G and the axial and
+    torsional blocks of K are those of the unloaded string, bit for bit."""
+    m = assemble(seed_bha_spec(16))
+    m0 = assemble(seed_bha_spec(16, axial_load=UNLOADED))
+    assert m.has_geometric_stiffness and not m0.has_geometric_stiffness
+    assert m.static_load == 100e3 and m.spec.axial_load.mud_density == 1200.0
+    for a, b in ((m.M, m0.M), (m.C, m0.C), (m.G, m0.G)):
+        np.testing.assert_array_equal(a, b)
+    at = m.dofs_in(("axial", "torsional"))
+    np.testing.assert_array_equal(m.K[np.ix_(at, at)], m0.K[np.ix_(at, at)])
+    np.testing.assert_allclose(m.K - m0.K, m.geometric_stiffness, rtol=0, atol=1e-9)
+    assert np.abs(m0.geometric_stiffness).max() == 0
+    lat = m.dofs_in(("lateral",))
+    assert np.abs(m.geometric_stiffness[np.ix_(lat, lat)]).max() > 0
+    # the two parts: per newton of WOB (compression, negative semi-definite) and the buoyed
+    # weight's tension (positive semi-definite)
+    assert np.linalg.eigvalsh(m.geometric_per_wob).max() < 1e-12
+    assert np.linalg.eigvalsh(m.geometric_weight).min() > -1e-6
+    # a proof mass's weight is one matrix away: re-assembly equals the update
+    node = 5
+    pm = assemble(seed_bha_spec(16, point_masses=(PointMass(m.node_depths[node], 2000.0),)))
+    dK = m.buoyed_weight(2000.0, node) * m.geometric_per_weight_at(node)
+    np.testing.assert_allclose(pm.K, m.K + dK, rtol=0, atol=1e-9 * np.abs(m.K).max())
+
+
+@pytest.mark.parametrize("mud", [0.0, 1200.0, 1800.0])
+def test_neutral_point_is_wob_over_buoyed_weight(mud):
+    """Compression W_0 at the bit falls by the buoyed weight per metre w_b = g (rho - rho_mud) A:
+    the neutral point is at W_0 / w_b (Lubinski 1950); a point mass below it moves it down by
+    its own buoyed weight over w_b (the bit carries it), one above it does not."""
+    sec = lumped_equivalent_section(n_elements=32)
+    A, _, _ = section_properties(sec.outer_diameter, sec.inner_diameter)
+    wb = 9.81 * (7850.0 - mud) * A
+    for W0 in (60e3, 100e3, 150e3):
+        m = assemble(seed_bha_spec(32, axial_load=AxialLoad(static_load=W0, mud_density=mud)))
+        assert m.neutral_point() == pytest.approx(W0 / wb, rel=1e-12)
+        assert m.axial_compression[0, 0] == W0
+        np.testing.assert_allclose(np.diff(m.axial_compression, axis=1)[:, 0],
+                                   -wb * np.diff(m.node_depths), rtol=1e-12)
+        assert m.neutral_point(2 * W0) == pytest.approx(2 * W0 / wb, rel=1e-12)
+    W0 = 100e3
+    for depth, shift in ((20.0, -3000.0 * 9.81 * (1 - mud / 7850.0) / wb), (300.0, 0.0)):
+        m = assemble(seed_bha_spec(32, point_masses=(PointMass(depth, 3000.0),),
+                                   axial_load=AxialLoad(static_load=W0, mud_density=mud)))
+        assert m.neutral_point() == pytest.approx(W0 / wb + shift, rel=1e-12)
+    assert math.isinf(assemble(seed_bha_spec(8, axial_load=AxialLoad(
+        static_load=1e7))).neutral_point())
+
+
+def _weightless_column(n_el, W0, length=30.0):
+    """A 7.08 x 3 in collar pinned at both ends in mud of its own density (no buoyed weight):
+    uniform compression W_0; the lumped top's torsion does not matter laterally."""
+    sec = replace(lumped_equivalent_section(n_elements=n_el), length=length)
+    return assemble(FEMSpec(sections=(sec,), damping=Damping(kind="none"),
+                            axial_load=AxialLoad(static_load=W0, mud_density=7850.0)))
+
+
+def test_buckling_of_a_weightless_pinned_column_is_euler():
+    from dfwopt.models.fem.buckling import buckling_margin
+    m = _weightless_column(20, 100e3)
+    sec = m.spec.sections[0]
+    A, I, _ = section_properties(sec.outer_diameter, sec.inner_diameter)
+    PE = math.pi**2 * 207e9 * I / sec.length**2
+    b = buckling_margin(m)
+    assert b.critical_wob_n == pytest.approx(PE, rel=5e-3)
+    assert b.margin_ratio == pytest.approx(b.critical_wob_n / 100e3, rel=1e-12)
+    assert math.isinf(b.neutral_point_m)                  # compressed end to end
+    assert b.mode_peak_depth_m == pytest.approx(sec.length / 2, abs=sec.length / 20)
+    # the same whether K carries the geometric stiffness or not
+    m0 = assemble(replace(m.spec, axial_load=replace(m.spec.axial_load,
+                                                     geometric_stiffness=False)))
+    assert buckling_margin(m0).critical_wob_n == pytest.approx(b.critical_wob_n, rel=1e-10)
+    # nothing to hold it laterally: it tips over under any compression
+    free = assemble(replace(m.spec, bit_lateral="free", top_lateral="free"))
+    assert free.n_rigid == 3 and buckling_margin(free).critical_wob_n < 1e-9 * PE
+    # a stabiliser at mid-span: the second Euler load, 4 P_E
+    mid = assemble(replace(m.spec, stabilisers=(Stabiliser(sec.length / 2, 1e12),)))
+    assert buckling_margin(mid).critical_wob_n == pytest.approx(4 * PE, rel=5e-3)
+
+
+@pytest.mark.parametrize("load", [0.25, 0.5, 0.75])
+def test_lateral_frequency_under_axial_load(load):
+    """The FEM string's first lateral frequency under uniform compression P (weightless pinned
+    column): f^2 = f0^2 (1 - P/P_cr), within 0.5 %."""
+    sec = lumped_equivalent_section()
+    A, I, _ = section_properties(sec.outer_diameter, sec.inner_diameter)
+    Pcr = math.pi**2 * 207e9 * I / 30.0**2
+    f0 = _weightless_column(24, 0.0).natural_frequencies_hz(("lateral",), k=1)[0]
+    f = _weightless_column(24, load * Pcr).natural_frequencies_hz(("lateral",), k=1)[0]
+    assert (f / f0) ** 2 == pytest.approx(1 - load, rel=5e-3)
+
+
+def test_seed_collar_buckles_at_table_5_1_wob():
+    """The 531.5 m, 7.08 in collar of Table 5.1 pinned at both ends, no stabiliser: first-order
+    buckling at 44-46 kN (Lubinski's neutral point 33 m above the bit), so the seed's 100 kN
+    has it buckled (margin 0.46): one pair of lateral eigenvalues is negative at W_0."""
+    from dfwopt.models.fem.buckling import buckling_margin
+    b = {n: buckling_margin(assemble(seed_bha_spec(n))) for n in (32, 64)}
+    assert 44e3 < b[64].critical_wob_n < b[32].critical_wob_n < 47e3
+    assert b[32].critical_wob_n == pytest.approx(b[64].critical_wob_n, rel=0.03)
+    assert b[32].buckled and b[32].margin_ratio == pytest.approx(0.46, abs=0.005)
+    assert 30.0 < b[32].critical_neutral_point_m < 36.0
+    m = assemble(seed_bha_spec(32))
+    lat = m.dofs_in(("lateral",))
+    ev = np.linalg.eigvalsh(m.K[np.ix_(lat, lat)])
+    assert (ev < 0).sum() == 2
+    d = b[32].to_dict()
+    assert d["critical_wob_n"] == b[32].critical_wob_n and d["buckled"] is True
+
+
+def test_mud_density_in_the_drilling_section():
+    """[drilling] mud_density (kg/m^3, default 10 lb/gal) and [drilling.fem]
+    geometric_stiffness reach the FEM models; a bare number far outside 500-3000 kg/m^3 warns."""
+    from dfwopt.core.schema import PlausibilityWarning
+    from dfwopt.models.drilling import Drilling
+    d = build(Drilling, {"model": "fem_bha", "mud_density": "12 lb/gal",
+                         "bha": {"static_load": "120 kN"}}, "p.toml", "drilling")
+    assert d.mud_density == pytest.approx(12 * 119.826, rel=1e-4)
+    m = d.fem_model()
+    assert m.has_geometric_stiffness and m.static_load == pytest.approx(120e3)
+    assert m.spec.axial_load.mud_density == d.mud_density
+    off = build(Drilling, {"model": "fem_bha", "fem": {"geometric_stiffness": False}},
+                "p.toml", "drilling")
+    assert not off.fem_model().has_geometric_stiffness
+    assert build(Drilling, {}, "p.toml", "drilling").mud_density == 1200.0
+    with pytest.warns(PlausibilityWarning, match="drilling.mud_density"):
+        build(Drilling, {"mud_density": 10}, "p.toml", "drilling")
+    with pytest.raises(ProblemError) as e:
+        build(Drilling, {"mud_density": "-1 kg/m^3"}, "p.toml", "drilling")
+    assert e.value.key == "drilling.mud_density"
+
+
+# --------------------------------------------------------------------------------------------
 # reduction
 # --------------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("method", ["craig_bampton", "modal"])
 def test_reduction_exact_when_complete(method):
-    m = assemble(seed_bha_spec(16, stabilisers=(Stabiliser(200.0, 2e6, 100.0),)))
+    m = assemble(seed_bha_spec(16, stabilisers=(Stabiliser(200.0, 2e6, 100.0),),
+                               axial_load=UNLOADED))
     r = m.reduce(cutoff_hz=1e9, method=method)
     assert isinstance(r, ReducedModel) and r.size == m.n_dof
     f_full = m.natural_frequencies_hz(k=12)
@@ -234,10 +380,17 @@ def test_reduction_keeps_contact_dofs():
         e[list(r.boundary).index(m.lateral_dofs[k, j])] = 1.0
         np.testing.assert_allclose(r.lateral_rows[k, j], e, atol=0)
     # a free-floating interior needs the boundary to hold it
-    mf = assemble(seed_bha_spec(8, top_lateral="free", bit_lateral="free"))
+    mf = assemble(seed_bha_spec(8, top_lateral="free", bit_lateral="free", axial_load=UNLOADED))
     with pytest.raises(ValueError, match="^keep:"):
         mf.reduce(n_modes=4)
     assert mf.reduce(n_modes=4, method="modal").n_rigid == 5
+    # loaded beyond its buckling load (it tips over: negative eigenvalues below the rigid
+    # translations), the modal basis still holds the rigid modes exactly once
+    ml = assemble(seed_bha_spec(8, top_lateral="free", bit_lateral="free"))
+    assert np.linalg.eigvalsh(ml.K[np.ix_(*[ml.dofs_in(("lateral",))] * 2)]).min() < 0
+    rl = ml.reduce(n_modes=4, method="modal")
+    assert rl.n_rigid == 3
+    np.testing.assert_allclose(rl.T @ rl.rigid_modes, ml.rigid_modes, atol=1e-12)
     with pytest.raises(ValueError, match="^method:"):
         m.reduce(method="guyan")
     with pytest.raises(ValueError, match="^directions:"):
@@ -276,8 +429,8 @@ def test_convergence_in_elements_and_modes():
 
 
 def test_lateral_frequencies_converge():
-    f = {ne: assemble(seed_bha_spec(ne)).natural_frequencies_hz(("lateral",), k=10)[::2]
-         for ne in (16, 32)}
+    f = {ne: assemble(seed_bha_spec(ne, axial_load=UNLOADED)).natural_frequencies_hz(
+        ("lateral",), k=10)[::2] for ne in (16, 32)}
     np.testing.assert_allclose(f[16], f[32], rtol=5e-3)
     # pinned-pinned collar without axial load: (j pi/L)^2 sqrt(EI/rho A)/(2 pi)
     sec = lumped_equivalent_section()
@@ -312,7 +465,8 @@ def test_fem_string_and_flexible_rotor_share_the_assembler():
     sec = Section(outer_diameter=0.25, inner_diameter=0.12, length=3.0, n_elements=10)
     free = FEMSpec(sections=(sec,), top=replace(FEMSpec(sections=(sec,)).top,
                                                  torsional_stiffness=0.0, torsional_damping=0.0),
-                   bit_lateral="free", top_lateral="free", damping=Damping(kind="none"))
+                   bit_lateral="free", top_lateral="free", damping=Damping(kind="none"),
+                   axial_load=UNLOADED)
     m = assemble(free)
     st = {"actuator_a": 8, "actuator_b": 2, "sensor_a": 9, "sensor_b": 1, BOTTOM: 0}
     rot = FlexibleRotor.from_nodes(m.node_depths, 0.125, 0.06, youngs_modulus=207e9,

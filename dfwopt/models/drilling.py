@@ -13,7 +13,7 @@ from dfwopt.models.bits import PDCBit, RollerConeBit
 from dfwopt.core.schema import opt, q
 from dfwopt.core.units import IN
 from dfwopt.models.fem import assembly as fem
-from dfwopt.models.fem.assembly import Section
+from dfwopt.models.fem.assembly import DEFAULT_MUD_DENSITY, AxialLoad, Section
 from dfwopt.models.fem.damping import DampingPolicy
 from dfwopt.models.lumped.params import BHA
 
@@ -53,6 +53,12 @@ class DrillingFEM:
     to it, so the FEM verdict differs from the lumped one by the string's flexibility, not by a
     placement the lumped design never chose. A real tool sits in the BHA near the bit: state
     that depth here to verify it there.
+
+    ``geometric_stiffness``: the string's lateral stiffness includes the axial-load (P-delta)
+    stiffness of its static load, W_0 = ``[drilling.bha] static_load`` at the bit and the
+    weight buoyed in ``[drilling] mud_density`` along it
+    (:class:`~dfwopt.models.fem.assembly.AxialLoad`); the axial and torsional blocks, which
+    the drilling verification runs on, do not depend on it.
     """
 
     ratio: float = q("1", 0.05, ge=0.0, doc="structural damping ratio zeta")
@@ -77,6 +83,8 @@ class DrillingFEM:
     ppmd_depth: float | None = q("m", None, ge=0.0, doc="PPMD attachment height above the "
                                  "bit (default: the collar's centre of mass)")
     h_lambda: float = q("1", 0.5, doc="step factor of fem_sim.default_step")
+    geometric_stiffness: bool = opt(True, doc="the axial-load (P-delta) stiffness of W_0 and "
+                                    "the buoyed weight in K (false: the unloaded string)")
 
 
 @dataclass(frozen=True)
@@ -89,6 +97,11 @@ class Drilling:
     (the finite-element string of ``[drilling.fem]``, :mod:`dfwopt.sim.fem`). The
     linear search stays on the lumped model either way. Stages state their own operating
     points (speed, formation stiffness) in their sections.
+
+    ``mud_density``: the mud the string stands in (the seed states none; default 1,200 kg/m^3,
+    10 lb/gal, a common water-based mud). It buoys the string's weight, which with
+    ``bha.static_load`` at the bit sets the static axial force of every FEM model
+    (:meth:`axial_load`): compression below the neutral point, tension above.
     """
 
     bha: BHA = opt(BHA)
@@ -98,6 +111,9 @@ class Drilling:
     model: str = opt("lumped", doc="'lumped', 'fem_bha' or 'fem_drillstring': the model of "
                      "the nonlinear verification")
     fem: DrillingFEM = opt(DrillingFEM)
+    mud_density: float = q("kg/m^3", DEFAULT_MUD_DENSITY, ge=0.0, typical=(500.0, 3000.0),
+                           doc="drilling-mud density: the buoyancy of the string in the FEM "
+                               "models' static axial load (default 10 lb/gal)")
 
     def _check(self):
         out = []
@@ -114,6 +130,14 @@ class Drilling:
                                           "the lumped top)"))
         return out
 
+    def axial_load(self, geometric_stiffness: bool | None = None) -> AxialLoad:
+        """The static axial load of this section's FEM strings: W_0 = ``bha.static_load`` at
+        the bit, the weight buoyed in ``mud_density``; ``geometric_stiffness`` default
+        ``fem.geometric_stiffness``."""
+        on = self.fem.geometric_stiffness if geometric_stiffness is None else geometric_stiffness
+        return AxialLoad(geometric_stiffness=bool(on), static_load=float(self.bha.static_load),
+                         mud_density=float(self.mud_density))
+
     def fem_model(self, attachments=()):
         """The :class:`~dfwopt.models.fem.assembly.FEMModel` of ``model`` (a FEM) with these
         attachments (:class:`~dfwopt.models.fem.assembly.Attachment`)."""
@@ -123,7 +147,8 @@ class Drilling:
 def fem_spec(drilling: "Drilling", attachments=()):
     """The :class:`~dfwopt.models.fem.assembly.FEMSpec` of ``drilling.model`` (``[drilling.fem]``
     with ``[drilling.bha]``'s defaults; :class:`DrillingFEM`), damped by the one policy
-    (:class:`~dfwopt.models.fem.damping.DampingPolicy`)."""
+    (:class:`~dfwopt.models.fem.damping.DampingPolicy`), loaded by W_0 and the buoyed weight
+    (:meth:`Drilling.axial_load`)."""
     if drilling.model not in ("fem_bha", "fem_drillstring"):
         raise ValueError(f"model: {drilling.model!r} is not a FEM")
     f, b = drilling.fem, drilling.bha
@@ -140,7 +165,8 @@ def fem_spec(drilling: "Drilling", attachments=()):
             name="5 in drill pipe"),)
     policy = DampingPolicy(ratio=f.ratio, frequency_hz=f.frequency, axial_mud=f.axial_mud,
                            torsional_mud=f.torsional_mud)
-    return policy.spec(sections, top, pipe, attachments=tuple(attachments))
+    return policy.spec(sections, top, pipe, attachments=tuple(attachments),
+                       axial_load=drilling.axial_load())
 
 
 def fem_model(drilling: "Drilling", attachments=()):

@@ -88,7 +88,8 @@ from dfwopt.models.timoshenko import (DOF_NAMES, distributed_matrix, element_mat
 from dfwopt.models.lumped.params import PPMD
 from dfwopt.core.units import IN
 
-__all__ = ["Section", "Stabiliser", "PointMass", "Attachment", "LumpedTop", "Damping", "FEMSpec",
+__all__ = ["Section", "Stabiliser", "PointMass", "Attachment", "LumpedTop", "Damping",
+           "AxialLoad", "FEMSpec", "TABLE_5_1_STATIC_LOAD", "DEFAULT_MUD_DENSITY", "GRAVITY",
            "FEMModel", "ReducedModel", "assemble", "lumped_equivalent_section",
            "drill_pipe_length", "seed_bha_spec", "seed_drillstring_spec", "default_cutoff_hz",
            "first_flexible_hz",
@@ -216,6 +217,53 @@ class Damping:
         return []
 
 
+#: W_0 of Table 5.1 [N], the default static WOB of an :class:`AxialLoad` (and of
+#: :class:`dfwopt.models.lumped.params.BHA`)
+TABLE_5_1_STATIC_LOAD = 100e3
+#: Default drilling-mud density [kg/m^3]: 10 lb/gal, a common water-based mud (the seed states
+#: none)
+DEFAULT_MUD_DENSITY = 1200.0
+#: Gravity of the static load distribution [m/s^2] (:meth:`FEMModel.static_forces`' default)
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class AxialLoad:
+    """The static axial load the geometric (axial-load, P-delta) stiffness is assembled from.
+
+    The string stands on the bit with the static WOB ``static_load`` (W_0) and hangs from the
+    hook above; along it the *effective* axial force (Lubinski 1950: the pipe's true force plus
+    the mud pressures on its ends; for mud of one density inside and outside, the force that
+    decides lateral stability) falls from W_0 at the bit by the buoyed weight of everything
+    below: ``C(h) = W_0 - integral_0^h g (rho - rho_mud) A dh'`` minus the buoyed weight of the
+    point masses and proof masses below h (each taken at the density of its section).
+    Compression below the neutral point ``h_n`` (``W_0 / w_b`` on a uniform string of buoyed
+    weight ``w_b`` per metre), tension above. Each element gets the force at its mid-length
+    (exact for the mean of the linear variation along it) in
+    :func:`dfwopt.models.timoshenko.geometric_stiffness`. docs/theory/fem.md.
+
+    ``geometric_stiffness = false`` assembles the unloaded string (the golden data of ROSS and
+    the independent FEM compare with that).
+    """
+
+    geometric_stiffness: bool = opt(True, doc="assemble the axial-load (P-delta) stiffness")
+    static_load: float = q("N", TABLE_5_1_STATIC_LOAD, ge=0.0,
+                           doc="static WOB W_0 at the bit (default Table 5.1's 100 kN)")
+    mud_density: float = q("kg/m^3", DEFAULT_MUD_DENSITY, ge=0.0, typical=(500.0, 3000.0),
+                           doc="drilling-mud density (buoyancy of the string)")
+
+    def _check(self):
+        out = []
+        for name in ("static_load", "mud_density"):
+            v = getattr(self, name)
+            if not _num(v) or not math.isfinite(v) or v < 0:
+                out.append((name, f"must be a finite number >= 0, got {v!r}"))
+        if not isinstance(self.geometric_stiffness, bool):
+            out.append(("geometric_stiffness", f"must be true or false, got "
+                                               f"{self.geometric_stiffness!r}"))
+        return out
+
+
 @dataclass(frozen=True)
 class FEMSpec:
     """A finite-element BHA (and optional drill pipe): the ``[drilling.fem]`` section."""
@@ -231,6 +279,7 @@ class FEMSpec:
     point_masses: tuple[PointMass, ...] = opt(())
     attachments: tuple[Attachment, ...] = opt(())
     damping: Damping = opt(Damping)
+    axial_load: AxialLoad = opt(AxialLoad, doc="static axial load of the geometric stiffness")
 
     def _check(self):
         return _check_spec(self)
@@ -330,6 +379,10 @@ def _check_spec(spec):
     for name in ("bit_lateral", "top_lateral"):
         if getattr(spec, name) not in ("pinned", "free"):
             out.append((name, f"must be 'pinned' or 'free', got {getattr(spec, name)!r}"))
+    if not isinstance(spec.axial_load, AxialLoad):
+        out.append(("axial_load", f"must be an AxialLoad, got {type(spec.axial_load).__name__}"))
+    else:
+        out += [(f"axial_load.{k}", r) for k, r in spec.axial_load._check()]
     dmp = spec.damping
     out += [(f"damping.{k}", r) for k, r in dmp._check()]
     out += _check_nonneg(dmp, "damping.", ("ratio", "axial_mud", "torsional_mud", "lateral_mud"))
@@ -573,6 +626,69 @@ class FEMModel:
     damping_reference_hz: float
     rayleigh: tuple
     _gravity_load: np.ndarray = field(repr=False, default=None)
+    axial_compression: np.ndarray = field(repr=False, default=None)
+    geometric_per_wob: np.ndarray = field(repr=False, default=None)
+    geometric_weight: np.ndarray = field(repr=False, default=None)
+    node_buoyancy: np.ndarray = field(repr=False, default=None)
+    _element_geometric: tuple = field(repr=False, default=())
+
+    # ---- the static axial load and its geometric stiffness ---------------------------------
+    @property
+    def static_load(self) -> float:
+        """W_0 [N] of the static axial load (``spec.axial_load.static_load``)."""
+        return float(self.spec.axial_load.static_load)
+
+    @property
+    def has_geometric_stiffness(self) -> bool:
+        """Whether K contains the axial-load (P-delta) stiffness of :attr:`static_load`."""
+        return bool(self.spec.axial_load.geometric_stiffness)
+
+    @property
+    def geometric_stiffness(self) -> np.ndarray:
+        """The geometric stiffness in K [N/m, N, N m]: ``W_0 K_W + K_B`` (zero when switched
+        off), with ``K_W`` = :attr:`geometric_per_wob` (per newton of WOB, negative
+        semi-definite: compression) and ``K_B`` = :attr:`geometric_weight` (the tension of the
+        buoyed weight, positive semi-definite)."""
+        if not self.has_geometric_stiffness:
+            return np.zeros_like(self.K)
+        return self.static_load * self.geometric_per_wob + self.geometric_weight
+
+    def buoyed_weight(self, mass: float, node: int) -> float:
+        """Buoyed weight [N] of ``mass`` [kg] at ``node`` (at the density of its section,
+        :class:`AxialLoad`)."""
+        return GRAVITY * float(mass) * float(self.node_buoyancy[int(node)])
+
+    def geometric_per_weight_at(self, node: int) -> np.ndarray:
+        """Change of the geometric stiffness per newton of buoyed weight added at ``node``
+        [1/m, 1, m]: the elements above the node carry that much less compression (the
+        elements below are unchanged). A proof mass of a design adds
+        ``buoyed_weight(m, node) * geometric_per_weight_at(node)`` to K without re-assembly.
+        """
+        out = np.zeros_like(self.K)
+        for e in range(int(node), len(self._element_geometric)):
+            full = np.r_[self.dof_map[e + 1], self.dof_map[e]]      # element node 1 = upper
+            keep = np.flatnonzero(full >= 0)
+            out[np.ix_(full[keep], full[keep])] += self._element_geometric[e][np.ix_(keep, keep)]
+        return out
+
+    def neutral_point(self, static_load: float | None = None) -> float:
+        """Height above the bit [m] where the static effective axial force changes from
+        compression to tension (:class:`AxialLoad`): ``W_0 / w_b`` on a uniform string;
+        ``inf`` when the whole string is in compression (or ``static_load`` is inf), 0 when
+        none of it is. ``static_load``: another WOB [N] than the model's W_0 (the compression
+        shifts by the difference everywhere)."""
+        shift = 0.0 if static_load is None else float(static_load) - self.static_load
+        if not math.isfinite(shift):
+            return math.inf
+        c = self.axial_compression + shift            # (n_el, 2): lower, upper end
+        z = self.node_depths
+        for e in range(c.shape[0]):
+            lo, hi = c[e]
+            if lo <= 0.0:
+                return float(z[e])
+            if hi <= 0.0:
+                return float(z[e] + (z[e + 1] - z[e]) * lo / (lo - hi))
+        return math.inf
 
     # ---- indexing --------------------------------------------------------------------------
     @property
@@ -773,6 +889,12 @@ def assemble(spec: FEMSpec) -> FEMModel:
     M, Ke, G, C, fg, D_node = _elements(spec, z, el_sec, secs, len(lay.labels))
     K = Ke.copy()
     feat = _features(spec, z, lay, M, K, C, G, fg)
+    bf = _node_buoyancy(spec, z, el_sec, secs)
+    compression = _axial_compression(spec, z, el_sec, secs, lay, bf)
+    kg_el = _element_geometric(z, el_sec, secs)
+    Kg_w, Kg_b = _geometric(spec, z, kg_el, compression, len(lay.labels))
+    if spec.axial_load.geometric_stiffness:
+        K += spec.axial_load.static_load * Kg_w + Kg_b
     n_full = len(lay.labels)
     direction = np.array(lay.direction)
     cand = _rigid_candidates(z, lay)
@@ -782,7 +904,8 @@ def assemble(spec: FEMSpec) -> FEMModel:
     new = -np.ones(n_full, dtype=np.intp)
     new[free] = np.arange(len(free))
     sub = np.ix_(free, free)
-    M, K, Ke, C, G = (np.ascontiguousarray(a[sub]) for a in (M, K, Ke, C, G))
+    M, K, Ke, C, G, Kg_w, Kg_b = (np.ascontiguousarray(a[sub])
+                                  for a in (M, K, Ke, C, G, Kg_w, Kg_b))
     direction = np.ascontiguousarray(direction[free].astype(np.int8))
 
     # structural damping, referred to the string's own first flexible axial mode by default
@@ -810,7 +933,9 @@ def assemble(spec: FEMSpec) -> FEMModel:
         attachment_nodes=np.array(lay.att_nodes, dtype=np.intp), attachment_dofs=att_dofs,
         point_mass_nodes=np.array(feat.point_mass_nodes, dtype=np.intp), n_rigid=R.shape[1],
         rigid_modes=R, damping_reference_hz=f_ref, rayleigh=ab,
-        _gravity_load=np.ascontiguousarray(fg[free]))
+        _gravity_load=np.ascontiguousarray(fg[free]), axial_compression=compression,
+        geometric_per_wob=Kg_w, geometric_weight=Kg_b, node_buoyancy=bf,
+        _element_geometric=tuple(kg_el))
 
 
 def _nd(node: int, name: str) -> int:
@@ -881,6 +1006,63 @@ def _elements(spec: FEMSpec, z, el_sec, secs, n_full: int):
     M, Ke, G = timoshenko.assemble(n_full, conn, mats)
     (C,) = timoshenko.assemble(n_full, conn, mud)
     return M, Ke, G, C, fg, D_node
+
+
+def _node_buoyancy(spec: FEMSpec, z, el_sec, secs) -> np.ndarray:
+    """Buoyancy factor ``1 - rho_mud / rho`` at each node, rho the density of the element above
+    it (the top node: the one below); a point mass or proof mass there is taken at it."""
+    n_el = len(z) - 1
+    rho = np.array([secs[el_sec[min(i, n_el - 1)]].density for i in range(len(z))])
+    return 1.0 - spec.axial_load.mud_density / rho
+
+
+def _axial_compression(spec: FEMSpec, z, el_sec, secs, lay: _Layout, bf) -> np.ndarray:
+    """Static effective compression [N] at the lower and upper end of every element, (n_el, 2)
+    (:class:`AxialLoad`): W_0 at the bit less the buoyed weight below; the point masses and
+    proof masses (sprung or not: statically their springs carry their weight to the node)
+    count at their node."""
+    n_el = len(z) - 1
+    point = np.zeros(len(z))
+    for pm in spec.point_masses:
+        i = _node_of(z, pm.depth)
+        point[i] += GRAVITY * pm.mass * bf[i]
+    for a, i in zip(spec.attachments, lay.att_nodes):
+        point[i] += GRAVITY * a.mass * bf[i]
+    out = np.zeros((n_el, 2))
+    c = float(spec.axial_load.static_load)
+    for e in range(n_el):
+        s = secs[el_sec[e]]
+        A, _, _ = section_properties(s.outer_diameter, s.inner_diameter)
+        c -= point[e]
+        out[e, 0] = c
+        c -= GRAVITY * (s.density - spec.axial_load.mud_density) * A * (z[e + 1] - z[e])
+        out[e, 1] = c
+    return out
+
+
+def _element_geometric(z, el_sec, secs) -> list:
+    """Each element's geometric stiffness per newton of tension (12 x 12, element order:
+    node 1 the upper node), :func:`dfwopt.models.timoshenko.geometric_stiffness`."""
+    out = []
+    for e in range(len(z) - 1):
+        s = secs[el_sec[e]]
+        out.append(timoshenko.geometric_stiffness(z[e + 1] - z[e], s.outer_diameter,
+                                                  s.inner_diameter, s.youngs_modulus,
+                                                  s.shear_modulus, 1.0, s.shear_coefficient))
+    return out
+
+
+def _geometric(spec: FEMSpec, z, kg_el, compression, n_full: int):
+    """``(K_W, K_B)`` before elimination: the geometric stiffness per newton of WOB and that of
+    the buoyed weight (:attr:`FEMModel.geometric_stiffness`), each element at its mid-length
+    force, through the one assembler."""
+    n_el = len(z) - 1
+    if n_el == 0:
+        return np.zeros((n_full, n_full)), np.zeros((n_full, n_full))
+    conn = [(e + 1, e) for e in range(n_el)]
+    W0 = float(spec.axial_load.static_load)
+    below = W0 - compression.mean(axis=1)                   # weight below each mid-length
+    return timoshenko.assemble(n_full, conn, [(-kg, b * kg) for kg, b in zip(kg_el, below)])
 
 
 @dataclass(frozen=True, eq=False)
@@ -1218,13 +1400,19 @@ def _direction_basis(code, method, M, K, dirs, R_kept, b_all, dofs, out) -> None
     if method == "modal":
         ev, V = sla.eigh(Kd, Md)
         f = np.sqrt(np.clip(ev, 0.0, None)) / (2 * math.pi)
-        V[:, :nrd] = Rd                  # the exact rigid modes (span the same space)
-        for k in range(nrd):
+        # the rigid modes' eigenvectors: the nrd lowest, unless a string compressed beyond its
+        # buckling load has negative eigenvalues below them: the nrd most in span(Rd)
+        rig = np.arange(nrd)
+        if nrd:
+            share = np.linalg.norm(Rd.T @ Md @ V, axis=0)
+            rig = np.sort(np.argsort(-share, kind="stable")[:nrd])
+        V[:, rig] = Rd                   # the exact rigid modes (span the same space)
+        for k in rig:
             col = np.zeros(m)
             col[loc] = V[:, k]
             fixed.append(col)
             fixed_dir.append(code)
-        for k in range(nrd, len(loc)):
+        for k in np.setdiff1d(np.arange(len(loc)), rig):
             col = np.zeros(m)
             col[loc] = V[:, k]
             cand.append(col)
