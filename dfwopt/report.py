@@ -133,10 +133,11 @@ def _generic_lines(name: str, outcome) -> dict[str, str]:
                           "time-domain verification." if n else
                           "FAIL: no candidate was verified.")
     if acc is not None and acc.checks:
-        # a check held exactly at a zero limit (never off bottom: a fraction that cannot go
-        # below 0) has no room to measure; the tightest is the nearest of the others
+        # a check held exactly at its limit is a flag (reached_min_speed = 1 >= 1) or a
+        # fraction that cannot go below 0 (off bottom 0 <= 0): no room to measure; the
+        # tightest is the nearest of the others, when there are others
         margins = [(check_margin(c), c) for c in acc.checks]
-        (m, words), c = min(margins, key=lambda mc: (mc[1].limit == 0.0 == mc[0][0],
+        (m, words), c = min(margins, key=lambda mc: (mc[1].value == mc[1].limit,
                                                      mc[0][0]))
         out["how sure"] = (f"its tightest of {len(acc.checks)} checks is {_check_text(c)}, "
                            f"{words}.")
@@ -219,21 +220,22 @@ def _label(name: str) -> str:
     return "flywheel" if name == "sizing" else name
 
 
-def _summary_section(doc: Doc, summaries: list[StageSummary], in_appendix: set[str]) -> None:
+def _summary_section(doc: Doc, summaries: list[StageSummary], sections: dict[str, str],
+                     in_appendix: dict[str, str]) -> None:
     """The summary table (one row a stage, linked to its section) and each stage's block."""
     doc.h("Summary", anchor="summary")
     doc.table(["stage", "design", "verdict", "section"],
               [[_label(s.stage), s.line("design") or "-",
-                "PASS" if s.passed else "FAIL", f"[{s.stage}](#{section_anchor(s.stage)})"]
+                "PASS" if s.passed else "FAIL", f"[{s.stage}](#{sections[s.stage]})"]
                for s in summaries])
     for s in summaries:
         doc.h(f"{_label(s.stage)}: {'PASS' if s.passed else 'FAIL'}", 3)
         for label, text in s.lines:
             if label != "design" or s.line("design") is not None:
                 doc.p(f"{label[0].upper()}{label[1:]}: {text}")
-        links = [f"[the evidence](#{section_anchor(s.stage)})"]
+        links = [f"[the evidence](#{sections[s.stage]})"]
         if s.stage in in_appendix:
-            links.append(f"[the candidates](#{appendix_anchor(s.stage)})")
+            links.append(f"[the candidates](#{in_appendix[s.stage]})")
         links.append(f"[every candidate's checks](#{checks_anchor(s.stage)})")
         doc.p("See " + ", ".join(links[:-1]) + " and " + links[-1] + ".")
 
@@ -296,7 +298,8 @@ def write_report(result, out_dir: Path) -> dict[str, Path]:
     where = len(doc.blocks)                       # the summary goes here, once it is known
     with doc.appendix():
         doc.h("Appendix: candidates and their checks", anchor="appendix")
-    in_appendix = set()
+    in_appendix: dict[str, str] = {}        # stage -> the anchor of its appendix part
+    sections: dict[str, str] = {}           # stage -> the anchor of its section
     entries = _entries(result)
     for name, entry in entries.items():
         outcome = result.stages[name]
@@ -305,16 +308,17 @@ def write_report(result, out_dir: Path) -> dict[str, Path]:
             entry.render_section(doc, outcome, out_dir)
         else:
             doc.h(f"{name}")
-        doc.anchor_heading(start, section_anchor(name))
-        if doc.anchor_heading(start_app, appendix_anchor(name), doc.appendix_blocks):
-            in_appendix.add(name)
+        sections[name] = doc.anchor_heading(start, section_anchor(name)) or "summary"
+        app = doc.anchor_heading(start_app, appendix_anchor(name), doc.appendix_blocks)
+        if app:
+            in_appendix[name] = app
         _accepted_checks(doc, name, outcome)
     with doc.appendix():
         _verdict_section(doc, result)
     if result.stages:
         head = Doc(doc.title)
         _summary_section(head, [stage_summary(n, result.stages[n], e)
-                                for n, e in entries.items()], in_appendix)
+                                for n, e in entries.items()], sections, in_appendix)
         doc.blocks[where:where] = head.blocks
     md = atomic_write(out_dir / "report.md", doc.to_markdown())
     ht = atomic_write(out_dir / "report.html", doc.to_html())

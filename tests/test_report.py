@@ -317,3 +317,78 @@ def test_ppmd_section_names_cells_and_units(passing, tmp_path):
     if not passing:
         assert len(d["error"]["violations"]) == 9          # 3 candidates x 3 failing checks
         assert {x["candidate"] for x in d["error"]["violations"]} == set(names)
+
+
+# ----------------------------------------------------------------------------- the reader's order
+def _links_resolve(md: str, html: str) -> None:
+    """Every in-document link of both renderings has its anchor."""
+    md_links = set(re.findall(r"\]\(#([\w.-]+)\)", md))
+    md_ids = set(re.findall(r'<a id="([\w.-]+)">', md))
+    assert md_links and md_links <= md_ids, md_links - md_ids
+    h_links = set(re.findall(r'href="#([\w.-]+)"', html))
+    h_ids = set(re.findall(r' id="([\w.-]+)"', html))
+    assert h_links == md_links and h_links <= h_ids, h_links - h_ids
+
+
+@pytest.mark.parametrize("passing", [True, False])
+def test_report_reads_summary_first_evidence_next_candidates_last(passing, tmp_path):
+    from dfwopt.core.stage import StageOutcome
+    from dfwopt.pipeline import Result
+    from dfwopt.core.errors import VerificationError
+    res = _ppmd_record(passing)
+    err = None if passing else VerificationError("ppmd", [v.reason for v in res.verdicts])
+    r = Result(dfwopt.load_problem("flywheel_1kwh"), {"ppmd": StageOutcome("ppmd", res)},
+               "ok" if passing else "verification_failed", err, 1.0, tmp_path, quick=True)
+    r.write()
+    md, html = (tmp_path / "report.md").read_text(), (tmp_path / "report.html").read_text()
+    order = [md.index(s) for s in ("Status: ", "## Summary", "### ppmd: ", "## PPMD",
+                                   "## Appendix", "### Verification of every candidate")]
+    assert order == sorted(order)
+    assert ("### ppmd: PASS" in md) == passing and ("### ppmd: FAIL" in md) == (not passing)
+    summary = md[md.index("## Summary"):md.index("## PPMD")]
+    # how sure: the accepted design's tightest check (0.01 of 0.1: 90 % inside; the off-bottom
+    # fraction held at its zero limit is not measured); a failed stage: the nearest miss
+    assert ("How sure: its tightest of 3 checks is stick_slip_severity" in summary) == passing
+    assert ("90 % inside its limit" in summary) == passing
+    assert ("Nearest miss: " in summary) == (not passing)
+    if not passing:     # the candidate of fewest failing checks, then the smallest miss
+        assert "fails 3 of 3 checks" in summary and "26.2 times its limit" in summary
+    assert ("### Checks of the accepted design" in md) == passing
+    assert md.index("#### ppmd / ") > md.index("## Appendix")
+    _links_resolve(md, html)
+    assert "<a href=\"#stage-ppmd\">ppmd</a>" in html
+
+
+def test_a_stages_summary_lines_replace_and_extend_the_generic_ones(monkeypatch):
+    import types
+    from dfwopt.core.stage import StageEntry, StageOutcome
+    from dfwopt.report import SUMMARY_LABELS, stage_summary
+    res = _ppmd_record(False)
+    entry = StageEntry("ppmd", "toy_summary_pkg", lambda p: True)
+    generic = stage_summary("ppmd", StageOutcome("ppmd", res), entry)  # no such package
+    assert [lab for lab, _ in generic.lines] == ["design", "verdict", "nearest miss"]
+    pkg, mod = types.ModuleType("toy_summary_pkg"), types.ModuleType("toy_summary_pkg.render")
+    mod.summary_lines = lambda outcome: [("what to change", "lighter by 10 %"),
+                                         ("nearest miss", "the hook's own"),
+                                         ("how sure rests on", "the lumped model"), ("x", "")]
+    monkeypatch.setitem(sys.modules, "toy_summary_pkg", pkg)
+    monkeypatch.setitem(sys.modules, "toy_summary_pkg.render", mod)
+    s = stage_summary("ppmd", StageOutcome("ppmd", res), entry)
+    assert [lab for lab, _ in s.lines] == ["design", "verdict", "nearest miss", "what to change",
+                                           "how sure rests on"]       # generic order, then the rest
+    assert s.line("nearest miss") == "the hook's own" and s.line("x") is None
+    assert s.line("design") == generic.line("design") and not s.passed
+    assert SUMMARY_LABELS[-1] == "what to change"
+
+
+def test_check_margins():
+    from dfwopt.core.verdict import Check
+    from dfwopt.report import check_margin
+    assert check_margin(Check("a", 0.6, 1.0, "m")) == (pytest.approx(0.4), "40 % inside its limit")
+    assert check_margin(Check("a", 1.5, 1.0, "", sense=">=")) == (pytest.approx(0.5),
+                                                                 "50 % inside its limit")
+    assert check_margin(Check("a", 0.9, 1.0, "", sense=">="))[1] == "10 % past its limit"
+    assert check_margin(Check("a", 3.0, 1.0, ""))[1] == "3 times its limit"
+    assert check_margin(Check("a", 0.0, 0.0, "")) == (0.0, "exactly at its limit")
+    assert check_margin(Check("a", 0.2, 0.0, "s"))[1] == "0.2 s past its limit"
+    assert check_margin(Check("a", float("inf"), 1.0, ""))[0] == -math.inf

@@ -14,7 +14,7 @@ from .figures import (campbell_figure, dynamic_stiffness_figure, levitation_figu
                       mode_shape_figure, orbit_figure)
 
 __all__ = ["render_section", "draw_figures", "flexible_figures", "gain_reasons",
-           "actuator_limits"]
+           "actuator_limits", "summary_lines"]
 
 #: the radial and the axial subsystems' axis names in the gain NLP's constraint names
 _AXES = {"radial": ("xA", "yA", "xB", "yB"), "axial": ("z",)}
@@ -312,6 +312,32 @@ def _levitation_table(doc: Doc, v: dict) -> None:
                 m["peak_relative_displacement_axial_m"] * 1e3, m["peak_current_a"],
                 m["peak_voltage_v"], m["saturation_time_s"], lim.get(sc, "none")]
                for sc, m in v["scenarios"].items()])
+
+
+def summary_lines(outcome) -> list[tuple[str, str]]:
+    """The AMB stage's lines of the report's summary (:func:`dfwopt.report.stage_summary`):
+    how sure, from the certificate (the certified decay rates against the design's alpha) and
+    the levitation (the peak orbit against the catcher clearance, the actuator limits
+    reached); nothing when no gain set was accepted (the generic nearest miss stands)."""
+    res = result_of(outcome)
+    if res.accepted is None:
+        return []
+    c, v = res.certificate, res.verification
+    r, a, alpha = (c["certified_alpha_radial_per_s"], c["certified_alpha_axial_per_s"],
+                   c["alpha_per_s"])
+    slow = c.get("radial_bending_per_s", alpha) < alpha
+    peak, clr = v["peak_relative_displacement_m"], v["catcher_clearance_m"]
+    hits = actuator_limits(v)
+    return [("how sure",
+             f"the LMI certifies decay rates of {r:.3g} 1/s radial and {a:.3g} 1/s axial "
+             f"(the design's alpha {alpha:.3g} 1/s"
+             + ("; the radial bending modes at their own, slower rate" if slow else "")
+             + f"), each LMI feasible with {c['margin_per_s']:.2g} 1/s to spare; over "
+             f"{len(v['scenarios'])} scenarios the rotor's peak orbit is {peak * 1e3:.3g} mm, "
+             f"{100 * peak / clr:.3g} % of the {clr * 1e3:.3g} mm catcher clearance; "
+             + (f"{len(hits)} scenario(s) reach an actuator limit ("
+                + ", ".join(h.split(' reaches ')[0] for h in hits) + ")" if hits else
+                "no scenario reaches an actuator limit") + ".")]
 
 
 def render_section(doc: Doc, outcome, out_dir: Path) -> None:

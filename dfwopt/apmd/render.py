@@ -168,15 +168,19 @@ def render_section(doc, outcome, out_dir) -> None:
     start = startup_explanation(res)
     if start:
         doc.p(start)
-    doc.table(["candidate", "modules", "K [N/m]", "C [N s/m]", "abscissa [1/s]", "verdict"],
-              [[c.name, c.n_modules, c.loop.stiffness, c.loop.damping, c.abscissa, v.brief()]
-               for c, v in zip(res.candidates, res.verdicts)])
+    with doc.appendix():
+        doc.h(f"APMD: the {len(res.candidates)} candidates", 3, anchor="appendix-apmd")
+        doc.table(["candidate", "modules", "K [N/m]", "C [N s/m]", "abscissa [1/s]",
+                   "verdict"],
+                  [[c.name, c.n_modules, c.loop.stiffness, c.loop.damping, c.abscissa,
+                    v.brief()] for c, v in zip(res.candidates, res.verdicts)])
     n_pass = sum(v.passed for v in res.verdicts)
     doc.p(f"Verification: {n_pass} of {len(res.verdicts)} candidates (the search's and the "
           f"seed's) passed the scenarios {required}"
           + (f"; {', '.join(n for n, r in res.scenarios if not r)} simulated and reported only"
              if len(res.required_scenarios) < len(names) else "")
-          + ("." if best is not None else "; none passed: the stage has no design."))
+          + ("." if best is not None else "; none passed: the stage has no design.")
+          + " Every candidate with its verdict: [appendix](#appendix-apmd).")
     if res.figure_error:
         doc.p(f"(figures not drawn: {res.figure_error})")
     for key, cap in (("velocities", "Bit axial and rotary velocity before and after the "

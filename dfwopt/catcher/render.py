@@ -8,7 +8,7 @@ import math
 from dfwopt.core.stage import embed_figure, result_of
 from .figures import history_caption, orbit_caption
 
-__all__ = ["render_section", "failure_modes"]
+__all__ = ["render_section", "failure_modes", "summary_lines"]
 
 _LAYOUT = {"inside_bore": "catchers on the inner container touching the rotor's bore (the "
                           "seed's inside-out rotor): rolling on the race drives the orbit "
@@ -41,6 +41,30 @@ def _row(d):
     return [g.name, f"{g.support_stiffness_n_per_m:.3g}", f"{g.support_damping_n_s_per_m:.3g}",
             f"{g.clearance_m * 1e3:.3g}", f"{d.peak_force_n / 1e3:.3g}",
             d.worst_run().whirl.kind, d.verdict.brief(1)]
+
+
+def summary_lines(outcome) -> list[tuple[str, str]]:
+    """The catcher stage's lines of the report's summary (:func:`dfwopt.report.stage_summary`):
+    how sure (how many designs pass every drop, the chosen one's peak load against C_0 and its
+    bending stress against the allowable) and, when none passed, what the problem file's own
+    design did."""
+    res = result_of(outcome)
+    n_pass = sum(d.verdict.passed for d in res.all_designs)
+    out = []
+    if res.chosen is not None:
+        g = res.design
+        out.append(("how sure",
+                    f"{n_pass} of {len(res.all_designs)} designs pass all {len(res.drops)} "
+                    f"drops; the chosen one's peak contact force is "
+                    f"{100 * g.peak_force_n / g.static_load_rating_n:.2g} % of C_0 and its "
+                    f"peak bending stress {g.peak_bending_stress_pa / 1e6:.3g} MPa, "
+                    f"{100 * g.peak_bending_stress_pa / res.allowable_stress_pa:.2g} % of the "
+                    f"{res.allowable_stress_pa / 1e6:.4g} MPa allowable."))
+    elif not res.file_design.verdict.passed:
+        out.append(("problem file's design",
+                    "the problem file's own support and clearance "
+                    + ", ".join(failure_modes(res.file_design.verdict)) + "."))
+    return out
 
 
 def render_section(doc, outcome, out_dir) -> None:
@@ -81,8 +105,10 @@ def render_section(doc, outcome, out_dir) -> None:
               f"{res.amb_peak_orbit_m * 1e3:.3g} mm, the AMB air gap "
               f"{res.amb_air_gap_m * 1e3:.3g} mm).")
     rows = [_row(d) for d in res.candidates] + [_row(res.file_design)]
-    doc.table(["design", "support k [N/m]", "support c [N s/m]", "clearance [mm]",
-               "peak force [kN]", "worst whirl", "verification"], rows)
+    with doc.appendix():
+        doc.h(f"Catcher: the {len(rows)} designs verified", 3, anchor="appendix-catcher")
+        doc.table(["design", "support k [N/m]", "support c [N s/m]", "clearance [mm]",
+                   "peak force [kN]", "worst whirl", "verification"], rows)
     st = res.study
     n_pass = sum(d.verdict.passed for d in res.all_designs)
     text = (f"Search: study {st.get('name')}, {st.get('n_trials')} trials, "
@@ -97,6 +123,7 @@ def render_section(doc, outcome, out_dir) -> None:
                  f"of C_0), peak bending stress {g.peak_bending_stress_pa / 1e6:.3g} MPa.")
     else:
         text += " No design passed."
+    text += " Every design with its verdict: [appendix](#appendix-catcher)."
     if not res.file_design.verdict.passed:
         text += (" The problem file's own values fail: "
                  + ", ".join(failure_modes(res.file_design.verdict)) + ".")

@@ -49,18 +49,19 @@ class Doc:
         finally:
             self.appendix_blocks, self.blocks = self.blocks, main
 
-    def anchor_heading(self, start: int, anchor: str, blocks: list | None = None) -> bool:
+    def anchor_heading(self, start: int, anchor: str, blocks: list | None = None) -> str | None:
         """Give the first heading at or after index ``start`` of ``blocks`` (default
-        :attr:`blocks`) that has none the ``anchor``; False when there is no such heading."""
+        :attr:`blocks`) the ``anchor`` unless it has one; return the heading's anchor (None
+        when there is no heading there)."""
         blocks = self.blocks if blocks is None else blocks
         for i in range(start, len(blocks)):
             b = blocks[i]
             if b[0] == "h":
                 if len(b) > 3 and b[3]:
-                    return False
+                    return b[3]
                 blocks[i] = ("h", b[1], b[2], anchor)
-                return True
-        return False
+                return anchor
+        return None
 
     def anchors(self) -> set[str]:
         """Every heading anchor of the document (main part and appendix)."""

@@ -62,8 +62,11 @@ def render_section(doc, outcome, out_dir) -> None:
     rows.append(_design_row("seed's values", res.seed))
     doc.table(["design", "stabiliser damping [N s/m]", "PPMD mass [kg]", "PPMDs",
                "linear orbit / clearance", "verification"], rows)
-    doc.table(["candidate", "linear orbit / clearance", "verdict"],
-              [[c.name(), f"{c.orbit_ratio:.3f}", c.verdict.brief()] for c in res.candidates])
+    with doc.appendix():
+        doc.h(f"Lateral: the {len(res.candidates)} candidates", 3, anchor="appendix-lateral")
+        doc.table(["candidate", "linear orbit / clearance", "verdict"],
+                  [[c.name(), f"{c.orbit_ratio:.3f}", c.verdict.brief()]
+                   for c in res.candidates])
     n_pass = sum(c.verdict.passed for c in res.candidates)
     rejected = [c for c in res.candidates
                 if not c.verdict.passed and c.orbit_ratio <= res.orbit_target]
@@ -81,7 +84,8 @@ def render_section(doc, outcome, out_dir) -> None:
              if rejected else "")
           + (" The seed's values pass." if res.seed.verdict.passed else
              " The seed's values fail: they " + ", ".join(failure_modes(res.seed.verdict))
-             + f" ({res.seed.verdict.brief(1).removeprefix('FAIL: ')})."))
+             + f" ({res.seed.verdict.brief(1).removeprefix('FAIL: ')}).")
+          + " Every candidate with its verdict: [appendix](#appendix-lateral).")
     perf = res.performance
     doc.p(f"Effort: {perf.get('trials_per_s', float('nan')):.3g} linear trials/s; the "
           f"verification simulated {perf.get('verification_simulated_s_per_wall_s', float('nan')):.3g}"
