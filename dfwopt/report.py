@@ -228,10 +228,10 @@ def _summary_section(doc: Doc, summaries: list[StageSummary], sections: dict[str
               [[_label(s.stage), s.line("design") or "-",
                 "PASS" if s.passed else "FAIL", f"[{s.stage}](#{sections[s.stage]})"]
                for s in summaries])
-    for s in summaries:
+    for s in summaries:           # the design is the table's; the block says the rest
         doc.h(f"{_label(s.stage)}: {'PASS' if s.passed else 'FAIL'}", 3)
         for label, text in s.lines:
-            if label != "design" or s.line("design") is not None:
+            if label != "design":
                 doc.p(f"{label[0].upper()}{label[1:]}: {text}")
         links = [f"[the evidence](#{sections[s.stage]})"]
         if s.stage in in_appendix:
