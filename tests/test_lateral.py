@@ -120,6 +120,62 @@ def test_lateral_modes_are_damped_and_gyroscopics_split_them(prob):
     assert np.max(np.abs(f1[:20] - f0[:20])) > 1e-6 * f0[19]
 
 
+# ----------------------------------------------------------------------- buckling
+def test_buckling_of_the_problem_bha(prob):
+    """At W_0 = 150 kN in 1,200 kg/m^3 mud the 9 x 3 in collar (buoyed 2,381 N/m: neutral point
+    63 m above the bit) on stabilisers 100 m apart buckles between the bottom two (the mode's
+    peak 35 m above the bit) at 122 kN without PPMDs: buckled at W_0 (margin 0.81). The seed's
+    6,525 kg near-bit PPMD rests on the bit, so the collar above carries 54 kN less: 177 kN
+    (margin 1.18). The linear model's update equals the re-assembled model."""
+    from dfwopt.lateral.model import LateralDesign, design_buckling
+    from dfwopt.lateral.search import linear_model
+    lat, dr = prob.lateral, prob.drilling
+    lin = linear_model(lat, dr)
+    assert lin.model.static_load == 150e3 and lin.model.has_geometric_stiffness
+    bare, seed = LateralDesign(600.0, ()), seed_design(lat)
+    b0, b1 = lin.buckling(bare), lin.buckling(seed)
+    assert b0.critical_wob_n == pytest.approx(122.2e3, rel=2e-3)
+    assert b0.buckled and b0.margin_ratio == pytest.approx(0.815, abs=0.002)
+    assert b0.neutral_point_m == pytest.approx(63.02, abs=0.01)
+    assert b0.mode_peak_depth_m == pytest.approx(35.0, abs=5.0)
+    assert b1.critical_wob_n == pytest.approx(176.7e3, rel=2e-3) and not b1.buckled
+    w = 6525 * 9.81 * (1 - 1200 / 7850)
+    assert b1.neutral_point_m == pytest.approx(b0.neutral_point_m - w / 2381.0, rel=2e-3)
+    for d, b in ((bare, b0), (seed, b1)):
+        ref = design_buckling(lat, d, dr.bha.static_load, dr.mud_density)
+        assert b.critical_wob_n == pytest.approx(ref.critical_wob_n, rel=1e-10)
+        assert b.neutral_point_m == pytest.approx(ref.neutral_point_m, rel=1e-12)
+    # a heavier near-bit PPMD raises it, the one at the CG (above the buckled span) barely
+    heavy = replace(seed, ppmds=(seed.ppmds[0], replace(seed.ppmds[1], mass=8000.0)))
+    assert lin.buckling(heavy).critical_wob_n > b1.critical_wob_n
+    cg_only = replace(seed, ppmds=(seed.ppmds[0],))
+    assert lin.buckling(cg_only).critical_wob_n == pytest.approx(b0.critical_wob_n, rel=0.02)
+    # the search's constraint: margin 1 required by default
+    from dfwopt.lateral.search import BUCKLING_CONSTRAINT, linear_objective
+    ev = linear_objective(lat, dr, operating_speeds(lat, 3))
+    params = [{"stabiliser_damping": 600.0, **{f"{k}_{i}": v for i, p in enumerate(lat.ppmds)
+               for k, v in (("mass", m), ("k", p.lateral_stiffness),
+                            ("c", p.lateral_damping))}} for m in (500.0, 6525.0)]
+    (_, light), (_, heavy_c) = ev(params)
+    assert light[BUCKLING_CONSTRAINT] > 0 > heavy_c[BUCKLING_CONSTRAINT]
+    assert heavy_c[BUCKLING_CONSTRAINT] == pytest.approx(1 - b1.margin_ratio, rel=1e-9)
+
+
+def test_the_bha_load_comes_from_the_drilling_section(prob):
+    with pytest.raises(ProblemError) as e:
+        prob.updated({"lateral.bha.axial_load": {"static_load": "120 kN"}})
+    assert e.value.key == "lateral.bha.axial_load.static_load"
+    assert "[drilling.bha] static_load" in e.value.reason
+    off = prob.updated({"lateral.bha.axial_load": {"geometric_stiffness": False}})
+    from dfwopt.lateral.search import linear_model
+    lin = linear_model(off.lateral, off.drilling)
+    assert not lin.model.has_geometric_stiffness
+    # the critical WOB is the string's either way
+    assert lin.buckling(seed_design(off.lateral)).critical_wob_n == pytest.approx(
+        linear_model(prob.lateral, prob.drilling).buckling(
+            seed_design(prob.lateral)).critical_wob_n, rel=1e-10)
+
+
 # ----------------------------------------------------------------------- nonlinear FEM
 def test_zero_tilt_zero_unbalance_centred_start_no_lateral_motion(prob):
     from dfwopt.lateral.verification import simulate_design
@@ -184,9 +240,12 @@ def _record(initial="startup"):
     from dfwopt.lateral.result import LateralResult
     from dfwopt.lateral.search import LateralCandidate
     from dfwopt.models.fem.assembly import Attachment
+    from dfwopt.models.fem.buckling import BucklingMargin
     d = LateralDesign(2.0e5, (Attachment(depth=100.0, mass=900.0, lateral_stiffness=6e4,
                                          lateral_damping=3e5),))
-    mk = lambda src, ratio, v: LateralCandidate(d, ratio, 120 * RPM, 3, src, verdict=v)  # noqa
+    bm = lambda w: BucklingMargin(w, 150e3, w / 150e3, 63.0, 50.0, 35.0, True)  # noqa: E731
+    mk = lambda src, ratio, v: LateralCandidate(d, ratio, 120 * RPM, 3, src, verdict=v,  # noqa
+                                                buckling=bm(160e3))
     cands = (mk("lightest", 0.59, _verdict("lightest_900kg")),
              mk("least damped", 0.58, _verdict("least_damped_900kg", "whirl_mixed_allowed")),
              mk("smallest orbit", 0.47, _verdict("smallest_orbit_900kg", "contact_fraction",
@@ -195,7 +254,7 @@ def _record(initial="startup"):
     return LateralResult(chosen=cands[0], lightest=cands[0], least_damped=cands[0], seed=seed,
                          candidates=cands, front=(), objective_speeds=(120 * RPM, 180 * RPM),
                          verification_speeds=(120 * RPM,), orbit_target=0.6, initial=initial,
-                         cg_depth=100.0, speed=165 * RPM)
+                         cg_depth=100.0, speed=165 * RPM, bare_buckling=bm(120e3))
 
 
 def test_failure_modes_are_read_from_the_failing_checks():
@@ -205,6 +264,11 @@ def test_failure_modes_are_read_from_the_failing_checks():
                                                                    "allowed)"]
     assert failure_modes(_verdict("c", "contact_fraction", "axial_velocity_amplitude")) == [
         "touched the wellbore wall", "vibrated axially above the limit"]
+    from dfwopt.core.verdict import Check, Verdict
+    v = _verdict("d")
+    v = Verdict("lateral", "d", (Check("buckling_margin", 0.8, 1.0, "1", sense=">=",
+                                       scenario="static"),) + v.checks)
+    assert failure_modes(v) == ["buckles under the static WOB"]
 
 
 @pytest.mark.parametrize("initial", ["startup", "steady"])
@@ -230,6 +294,21 @@ def test_section_says_what_each_rejected_candidate_did(initial):
     assert "The seed's values fail: they touched the wellbore wall" in text
     for line in md.splitlines():                              # no verdict cut inside a number
         assert not line.rstrip(" |").endswith("= 0.")
+    # the buckling margin at the stated W_0, sentences chosen by it
+    b = res.to_dict()["buckling"]
+    assert b["critical_wob_n"] == 160e3 and b["margin_ratio"] == pytest.approx(160 / 150)
+    assert b["design"] == "chosen" and b["without_ppmds_critical_wob_n"] == 120e3
+    assert ("the chosen design's BHA buckles at 160 kN, 1.07 times W_0, so it stands at W_0, "
+            "compressed up to the neutral point 63 m above the bit") in md
+    assert "Without its PPMDs the BHA would buckle at 120 kN (0.80 times W_0; buckled" in md
+    from dfwopt.models.fem.buckling import BucklingMargin
+    low = replace(res, chosen=replace(res.chosen, buckling=BucklingMargin(
+        90e3, 150e3, 0.6, 63.0, 30.0, 35.0, True)))
+    doc = Doc("t")
+    render_section(doc, low, ".")
+    md = doc.to_markdown()
+    assert "buckles at 90 kN, 0.60 times W_0, so at W_0 it is buckled" in md
+    assert "stands at W_0" not in md
 
 
 @pytest.mark.slow

@@ -23,6 +23,15 @@ largest radii (worst phase). The objective is the worst, over the operating spee
 node, of that orbit divided by the node's radial clearance (wellbore radius minus collar
 radius): ``rho_max / c``.
 
+The BHA is loaded axially as it drills (:class:`~dfwopt.models.fem.assembly.AxialLoad`: W_0 of
+``[drilling.bha]`` at the bit, the weight buoyed in ``[drilling] mud_density``, each PPMD's
+weight at its node), so its lateral stiffness includes the geometric (P-delta) stiffness: the
+compressed span above the bit is softer than an unloaded one, and past the critical WOB
+(:func:`design_buckling`, :mod:`dfwopt.models.fem.buckling`) the BHA is buckled: K is then
+indefinite, the forced response below is no steady state, and the search requires
+``critical WOB / W_0 >= min_buckling_margin``. A near-bit PPMD's weight is carried by the bit,
+not by the collar above it, so its mass raises the critical WOB.
+
 Why it predicts the nonlinear verdict: below the clearance nothing nonlinear acts laterally
 (contact and wall friction are the only lateral nonlinearities; the tilted WOB is linear in the
 WOB, which is W_0 at steady drilling), so a design whose linear orbit stays under the
@@ -47,12 +56,15 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.linalg as sla
 
-from dfwopt.models.fem.assembly import LATERAL, Attachment, FEMModel, FEMSpec, assemble
+from dfwopt.models.fem.assembly import (DEFAULT_MUD_DENSITY, LATERAL, Attachment, FEMModel,
+    FEMSpec, assemble)
+from dfwopt.models.fem.buckling import BucklingMargin, buckling_margin, lateral_pencil
 from .spec import LateralSpec
 
 __all__ = ["LateralDesign", "design_fem", "seed_design", "clearances", "forced_orbits",
            "orbit_table", "worst_orbit_ratio", "lateral_damping_ratios", "operating_speeds",
-           "LinearCase", "LinearModel", "scaled_ppmd", "node_unbalance_masses"]
+           "LinearCase", "LinearModel", "scaled_ppmd", "node_unbalance_masses",
+           "design_buckling"]
 
 
 @dataclass(frozen=True)
@@ -104,11 +116,26 @@ def scaled_ppmd(base: Attachment, mass: float, lateral_stiffness: float,
                    lateral_stiffness=lateral_stiffness, lateral_damping=lateral_damping)
 
 
-def design_fem(spec: LateralSpec, design: LateralDesign) -> FEMSpec:
+def design_fem(spec: LateralSpec, design: LateralDesign, static_load: float | None = None,
+               mud_density: float | None = None) -> FEMSpec:
     """The FEM BHA of a design: the spec's BHA, every stabiliser with the design's damping, the
-    design's PPMDs as attachments."""
+    design's PPMDs as attachments, loaded by ``static_load`` W_0 [N] at the bit in mud of
+    ``mud_density`` [kg/m^3] (the ``[drilling]`` section's: :func:`drilling_load`; None keeps
+    the BHA's own :class:`~dfwopt.models.fem.assembly.AxialLoad`)."""
     st = tuple(replace(s, damping=float(design.stabiliser_damping)) for s in spec.bha.stabilisers)
-    return replace(spec.bha, stabilisers=st, attachments=tuple(design.ppmds))
+    load = spec.bha.axial_load
+    if static_load is not None:
+        load = replace(load, static_load=float(static_load))
+    if mud_density is not None:
+        load = replace(load, mud_density=float(mud_density))
+    return replace(spec.bha, stabilisers=st, attachments=tuple(design.ppmds), axial_load=load)
+
+
+def design_buckling(spec: LateralSpec, design: LateralDesign, static_load: float,
+                    mud_density: float = DEFAULT_MUD_DENSITY) -> BucklingMargin:
+    """The buckling margin of a design's BHA at W_0 = ``static_load`` [N] (re-assembled;
+    :meth:`LinearModel.buckling` gives the same without re-assembly)."""
+    return buckling_margin(assemble(design_fem(spec, design, static_load, mud_density)))
 
 
 def clearances(model: FEMModel, hole_diameter: float) -> np.ndarray:
@@ -203,18 +230,21 @@ def forced_orbits(model: FEMModel, speeds, case: LinearCase) -> np.ndarray:
 
 
 def orbit_table(spec: LateralSpec, design: LateralDesign, static_load: float,
-                hole_diameter: float, speeds) -> tuple[np.ndarray, np.ndarray, FEMModel]:
-    """``(orbits [m] (S, n_nodes), orbit / clearance (S, n_nodes), model)`` of a design."""
-    model = assemble(design_fem(spec, design))
+                hole_diameter: float, speeds, mud_density: float = DEFAULT_MUD_DENSITY
+                ) -> tuple[np.ndarray, np.ndarray, FEMModel]:
+    """``(orbits [m] (S, n_nodes), orbit / clearance (S, n_nodes), model)`` of a design, its
+    BHA loaded by ``static_load`` W_0 [N] in mud of ``mud_density`` [kg/m^3]."""
+    model = assemble(design_fem(spec, design, static_load, mud_density))
     rho = forced_orbits(model, speeds, LinearCase.of(spec, model, static_load))
     c = clearances(model, hole_diameter)
     return rho, rho / c, model
 
 
 def worst_orbit_ratio(spec: LateralSpec, design: LateralDesign, static_load: float,
-                      hole_diameter: float, speeds) -> tuple[float, float, int]:
+                      hole_diameter: float, speeds, mud_density: float = DEFAULT_MUD_DENSITY
+                      ) -> tuple[float, float, int]:
     """``(worst rho_max / c, its speed [rad/s], its node)`` over ``speeds`` and every node."""
-    _, ratio, _ = orbit_table(spec, design, static_load, hole_diameter, speeds)
+    _, ratio, _ = orbit_table(spec, design, static_load, hole_diameter, speeds, mud_density)
     k, n = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
     return float(ratio[k, n]), float(np.atleast_1d(speeds)[k]), int(n)
 
@@ -223,25 +253,32 @@ class LinearModel:
     """The linear model of one problem, assembled once: the bare BHA's lateral block reduced
     onto the nodal translations (bending rotations condensed statically, as the simulator's
     lateral block does: it keeps every node's u_x, u_y and no fixed-interface rotation mode
-    below its cut-off), with the stabiliser damping and each PPMD's lateral DOFs added per
-    design. A design costs one small complex solve per speed (no re-assembly), which is what
-    makes the search fast; :func:`orbit_table` (full model, re-assembled) is the reference it is
-    tested against."""
+    below its cut-off), with the stabiliser damping, each PPMD's lateral DOFs and the geometric
+    stiffness of each PPMD's weight (the elements above it carry that much less compression)
+    added per design, the condensation redone with them. A design costs a few small solves per
+    speed (no re-assembly), which is what makes the search fast; :func:`orbit_table` (full
+    model, re-assembled) is the reference it is tested against, :func:`design_buckling` that
+    of :meth:`buckling`."""
 
-    def __init__(self, spec: LateralSpec, static_load: float, hole_diameter: float):
+    def __init__(self, spec: LateralSpec, static_load: float, hole_diameter: float,
+                 mud_density: float = DEFAULT_MUD_DENSITY):
         self.spec = spec
-        base = assemble(design_fem(spec, LateralDesign(0.0, ())))
+        base = assemble(design_fem(spec, LateralDesign(0.0, ()), static_load, mud_density))
         self.model = base
         idx, M, C, K, G, pos = _lateral_block(base)
         lx, ly = base.lateral_dofs[:, 0], base.lateral_dofs[:, 1]
         self.free = (lx >= 0) & (ly >= 0)
-        tr = np.r_[pos[lx[self.free]], pos[ly[self.free]]]
-        ro = np.setdiff1d(np.arange(len(idx)), tr)
-        T = np.zeros((len(idx), len(tr)))
-        T[tr, np.arange(len(tr))] = 1.0
-        if ro.size:
-            T[ro] = -np.linalg.solve(K[np.ix_(ro, ro)], K[np.ix_(ro, tr)])
-        self.M, self.C, self.K, self.G = (T.T @ a @ T for a in (M, C, K, G))
+        self._tr = np.r_[pos[lx[self.free]], pos[ly[self.free]]]
+        self._ro = np.setdiff1d(np.arange(len(idx)), self._tr)
+        self._full = (M, C, K, G)
+        self.ppmd_nodes = [base.node_at(p.depth) for p in spec.ppmds]
+        # per PPMD location: the geometric stiffness per newton of its buoyed weight (in K
+        # only with the switch on; in the buckling pencil always)
+        sub = np.ix_(idx, idx)
+        self._dK_weight = {n: base.geometric_per_weight_at(n)[sub] for n in set(self.ppmd_nodes)}
+        self._per_weight = self._dK_weight if base.has_geometric_stiffness else {}
+        self._pencil = lateral_pencil(base)
+        self.M, self.C, self.K, self.G = self._condensed(np.zeros_like(K))
         nf = int(self.free.sum())
         self.nf = nf
         node_pos = -np.ones(base.n_nodes, dtype=np.intp)
@@ -257,7 +294,31 @@ class LinearModel:
             F[node_pos[0] + nf, 1] = -1j * case.tilt_force
         self.F = F
         self.clearance = clearances(base, hole_diameter)[self.free]
-        self.ppmd_nodes = [base.node_at(p.depth) for p in spec.ppmds]
+
+    def _condensed(self, dK: np.ndarray):
+        """The lateral block with ``dK`` added, its rotations condensed statically onto the
+        nodal translations: ``(M, C, K, G)``."""
+        M, C, K, G = self._full
+        K = K + dK
+        T = np.zeros((K.shape[0], len(self._tr)))
+        T[self._tr, np.arange(len(self._tr))] = 1.0
+        ro = self._ro
+        if ro.size:
+            T[ro] = -np.linalg.solve(K[np.ix_(ro, ro)], K[np.ix_(ro, self._tr)])
+        return tuple(T.T @ a @ T for a in (M, C, K, G))
+
+    def _weights(self, design: LateralDesign) -> list:
+        """``(node, buoyed weight [N])`` of the design's PPMDs."""
+        m = self.model
+        return [(m.node_at(p.depth), m.buoyed_weight(p.mass, m.node_at(p.depth)))
+                for p in design.ppmds]
+
+    def buckling(self, design: LateralDesign) -> BucklingMargin:
+        """The buckling margin of the design's BHA (:func:`design_buckling` without
+        re-assembly: the PPMD weights' geometric stiffness added to the bare BHA's; the PPMDs'
+        lateral springs carry no static load)."""
+        return buckling_margin(self.model, self._weights(design), self._pencil,
+                               self._dK_weight)
 
     def orbits(self, design: LateralDesign, speeds) -> np.ndarray:
         """(S, n_free_nodes) largest 1X orbit radius [m] (see :func:`forced_orbits`)."""
@@ -267,8 +328,11 @@ class LinearModel:
         K = np.zeros((n, n))
         C = np.zeros((n, n))
         G = np.zeros((n, n))
-        M[:2 * nf, :2 * nf], K[:2 * nf, :2 * nf] = self.M, self.K
-        C[:2 * nf, :2 * nf], G[:2 * nf, :2 * nf] = self.C, self.G
+        dK = sum((w * self._per_weight[n] for n, w in self._weights(design)
+                  if n in self._per_weight), np.zeros_like(self._full[2]))
+        Mr, Cr, Kr, Gr = self._condensed(dK) if dK.any() else (self.M, self.C, self.K, self.G)
+        M[:2 * nf, :2 * nf], K[:2 * nf, :2 * nf] = Mr, Kr
+        C[:2 * nf, :2 * nf], G[:2 * nf, :2 * nf] = Cr, Gr
         for j in self.stab:
             C[j, j] += design.stabiliser_damping
             C[j + nf, j + nf] += design.stabiliser_damping

@@ -26,7 +26,8 @@ def _phrase(metric, check):
     if metric.startswith("whirl_") and metric.endswith("_allowed"):
         return f"showed {metric[len('whirl_'):-len('_allowed')]} whirl (not allowed)"
     return {"axial_velocity_amplitude": "vibrated axially above the limit",
-            "bending_moment_range": "exceeded the bending-moment range"}.get(metric)
+            "bending_moment_range": "exceeded the bending-moment range",
+            "buckling_margin": "buckles under the static WOB"}.get(metric)
 
 
 def failure_modes(verdict) -> list[str]:
@@ -86,6 +87,7 @@ def render_section(doc, outcome, out_dir) -> None:
              " The seed's values fail: they " + ", ".join(failure_modes(res.seed.verdict))
              + f" ({res.seed.verdict.brief(1).removeprefix('FAIL: ')}).")
           + " Every candidate with its verdict: [appendix](#appendix-lateral).")
+    _buckling_paragraph(doc, res)
     perf = res.performance
     doc.p(f"Effort: {perf.get('trials_per_s', float('nan')):.3g} linear trials/s; the "
           f"verification simulated {perf.get('verification_simulated_s_per_wall_s', float('nan')):.3g}"
@@ -94,3 +96,40 @@ def render_section(doc, outcome, out_dir) -> None:
         doc.p(f"(orbit figure not drawn: {res.figure_error})")
     if "orbits" in res.figures:
         embed_figure(doc, res.figures["orbits"], out_dir, orbit_caption(res))
+
+def _kn(w) -> str:
+    return "no finite WOB" if w is None else f"{w / 1e3:,.0f} kN"
+
+
+def _buckling_paragraph(doc, res) -> None:
+    """The BHA's buckling margin at the stated W_0 (``res.buckling_dict()``), every sentence
+    chosen by a condition on it."""
+    b = res.buckling_dict()
+    if not b:
+        return
+    who = "the chosen design's BHA" if b["design"] == "chosen" else \
+        "the BHA with the seed's values (no design passed)"
+    w0, wcr, r = b["static_load_n"], b["critical_wob_n"], b["margin_ratio"]
+    how = (f"buckles at {_kn(wcr)}, {r:.2f} times W_0" if wcr is not None and wcr > 0 else
+           "has nothing to hold it laterally (it tips over under any compression)"
+           if wcr is not None else "never buckles (no WOB compresses it enough)")
+    if b["buckled"]:
+        state = ("so at W_0 it is buckled: its lateral stiffness is indefinite, no forced orbit "
+                 "exists and it lies on the wall")
+    else:
+        npt = b["neutral_point_m"]
+        state = ("so it stands at W_0, compressed " + (f"up to the neutral point {npt:.0f} m "
+                                                       "above the bit" if npt is not None
+                                                       else "along its whole length"))
+    text = (f"Buckling under the static load (W_0 = {_kn(w0)} at the bit, the buoyed weight "
+            f"along the BHA): {who} {how}, {state}.")
+    bare = b.get("without_ppmds_critical_wob_n")
+    if bare is not None and b["design"] == "chosen" and res.chosen.design.ppmds:
+        rb = b["without_ppmds_margin_ratio"]
+        text += (f" Without its PPMDs the BHA would buckle at {_kn(bare)} ({rb:.2f} times W_0"
+                 + ("; buckled at W_0" if rb <= 1 else "") + "): a PPMD's weight is carried "
+                 "by the BHA below it, so the collar above carries that much less compression.")
+    if not b["geometric_stiffness_in_model"]:
+        text += (" The models leave the geometric stiffness out ([lateral.bha.axial_load] "
+                 "geometric_stiffness = false): their lateral stiffness is the unloaded BHA's.")
+    doc.p(text)

@@ -62,6 +62,8 @@ class LateralResult:
     speed: float = 0.0                                #: the seed case's speed [rad/s]
     study: dict = field(default_factory=dict)
     performance: dict = field(default_factory=dict)
+    #: the BHA without PPMDs: its BucklingMargin at W_0 (None: not computed)
+    bare_buckling: Any = None
     #: the seed's and the chosen design's simulations (for the orbit figures; not in to_dict)
     histories: Any = field(default=None, repr=False, compare=False)
     #: the figures the stage drew (name -> PNG: "orbits")
@@ -76,6 +78,25 @@ class LateralResult:
     @property
     def verdicts(self) -> tuple:
         return tuple(c.verdict for c in self.candidates if c.verdict is not None)
+
+    @property
+    def reported(self) -> LateralCandidate:
+        """The design whose BHA the result describes: the chosen one, else the seed's values."""
+        return self.chosen if self.chosen is not None else self.seed
+
+    def buckling_dict(self) -> dict:
+        """The ``lateral.buckling`` entry: the reported design's BHA
+        (:class:`~dfwopt.models.fem.buckling.BucklingMargin`), which design that is, and the
+        bare BHA's critical WOB."""
+        c = self.reported
+        if c.buckling is None:
+            return {}
+        d = c.buckling.to_dict() | {"design": "chosen" if c is self.chosen else "seed values"}
+        if self.bare_buckling is not None:
+            b = self.bare_buckling.to_dict()
+            d |= {"without_ppmds_critical_wob_n": b["critical_wob_n"],
+                  "without_ppmds_margin_ratio": b["margin_ratio"]}
+        return d
 
     def summary(self) -> str:
         """One line for the report's design summary."""
@@ -119,4 +140,7 @@ class LateralResult:
               "orbit_target": self.orbit_target, "initial": self.initial,
               "cg_depth_m": self.cg_depth, "seed_speed_rpm": rad_s_to_rpm(self.speed), "study": dict(self.study),
               "performance": dict(self.performance)}
+        b = self.buckling_dict()
+        if b:
+            d["buckling"] = b
         return d

@@ -4,10 +4,13 @@ forced-orbit model, on the shared storage machinery of :mod:`dfwopt.search`.
 Design variables, each on a log scale within the ``[lateral]`` bounds: per PPMD location its
 mass ``mass_<i>``, lateral stiffness ``k_<i>`` and lateral damping ``c_<i>``; the damping of
 every stabiliser ``stabiliser_damping``. Objectives: the total PPMD mass [kg] and the stabiliser
-damping [N s/m], both minimised; constraint: the worst linear 1X orbit over the operating speeds
+damping [N s/m], both minimised; constraints: the worst linear 1X orbit over the operating speeds
 and every node, as a share of the node's clearance, at most ``orbit_target``
-(:func:`~dfwopt.lateral.model.worst_orbit_ratio`). The Pareto front of the feasible trials holds
-both ends the stage reports: the lightest design and the least-damped one.
+(:func:`~dfwopt.lateral.model.worst_orbit_ratio`), and the BHA's critical WOB at least
+``min_buckling_margin`` times W_0 (:meth:`~dfwopt.lateral.model.LinearModel.buckling`: a
+buckled BHA has no forced orbit; the PPMD weights move the critical WOB). The Pareto front of
+the feasible trials holds both ends the stage reports: the lightest design and the least-damped
+one.
 
 One study per problem (:func:`study_name`, a hash of the objective's definition), so that the
 same problem resumes the same study and workers (PostgreSQL storage) can join it
@@ -32,9 +35,10 @@ from .spec import LateralSpec
 
 __all__ = ["study_name", "search_lateral", "run_worker", "design_of", "linear_objective",
            "linear_model", "candidate",
-           "LateralCandidate", "SearchOutcome", "ORBIT_CONSTRAINT"]
+           "LateralCandidate", "SearchOutcome", "ORBIT_CONSTRAINT", "BUCKLING_CONSTRAINT"]
 
 ORBIT_CONSTRAINT = "orbit_ratio_minus_target"
+BUCKLING_CONSTRAINT = "buckling_margin_shortfall"
 _QUICK = dict(divisor=5, least=60)
 _BATCH = 8
 
@@ -50,6 +54,7 @@ class LateralCandidate:
     source: str                              #: "lightest", "least damped", "seed", ...
     verdict: object = None
     runs: object = None                      #: verification.DesignRuns (not in to_dict)
+    buckling: object = None                  #: its BHA's BucklingMargin at W_0
 
     def name(self) -> str:
         return (f"{self.source.replace(' ', '_')}_{self.design.total_mass:.0f}kg_"
@@ -62,6 +67,8 @@ class LateralCandidate:
               "linear_worst_speed_rpm": rad_s_to_rpm(self.worst_speed),
               "linear_worst_node": self.worst_node,
               "verified": bool(self.verdict is not None and self.verdict.passed)}
+        if self.buckling is not None:
+            d["buckling"] = self.buckling.to_dict()
         if self.verdict is not None:
             d["verification"] = self.verdict.to_dict()
         if self.runs is not None:
@@ -127,34 +134,44 @@ def linear_objective(spec: LateralSpec, drilling: Drilling, speeds: np.ndarray):
         for p in param_list:
             d = design_of(spec, p)
             j, _, _ = lin.worst(d, speeds)
+            b = lin.buckling(d).margin_ratio
             out.append(([d.total_mass, d.stabiliser_damping],
-                        {ORBIT_CONSTRAINT: j - spec.orbit_target}))
+                        {ORBIT_CONSTRAINT: j - spec.orbit_target,
+                         BUCKLING_CONSTRAINT: spec.min_buckling_margin - min(b, 1e300)}))
         return out
 
     return evaluate
 
 
 def linear_model(spec: LateralSpec, drilling: Drilling) -> LinearModel:
-    """The problem's :class:`~dfwopt.lateral.model.LinearModel` (W_0 and the hole from the
-    drilling section)."""
-    return LinearModel(spec, drilling.bha.static_load, spec.hole_diameter(drilling.pdc.radius))
+    """The problem's :class:`~dfwopt.lateral.model.LinearModel` (W_0, the mud and the hole
+    from the drilling section)."""
+    return LinearModel(spec, drilling.bha.static_load, spec.hole_diameter(drilling.pdc.radius),
+                       drilling.mud_density)
 
 
 def candidate(spec: LateralSpec, drilling: Drilling, design: LateralDesign, source: str,
               speeds: np.ndarray, lin: LinearModel | None = None) -> LateralCandidate:
-    """A design with its linear worst case over ``speeds``."""
+    """A design with its linear worst case over ``speeds`` and its buckling margin."""
     lin = lin or linear_model(spec, drilling)
     j, w, n = lin.worst(design, speeds)
-    return LateralCandidate(design, j, w, n, source)
+    return LateralCandidate(design, j, w, n, source, buckling=lin.buckling(design))
 
 
-def _constraint(t) -> float:
-    """The orbit constraint of a finished trial (set by :func:`dfwopt.search.run_trials`)."""
-    v = t.system_attrs.get(f"constraints:{ORBIT_CONSTRAINT}")
+def _constraint(t, name: str = ORBIT_CONSTRAINT) -> float:
+    """A constraint of a finished trial (set by :func:`dfwopt.search.run_trials`; a trial of a
+    study from before the buckling constraint has none: 0, met)."""
+    v = t.system_attrs.get(f"constraints:{name}")
     if v is None:
         c = getattr(t, "constraints", None)
+        if name != ORBIT_CONSTRAINT:
+            return 0.0
         v = c[0] if c else math.inf
     return float(v)
+
+
+def _feasible(t) -> bool:
+    return _constraint(t) <= 0.0 and _constraint(t, BUCKLING_CONSTRAINT) <= 0.0
 
 
 def search_lateral(spec: LateralSpec, drilling: Drilling, *, storage: str, seed: int = 0,
@@ -188,9 +205,18 @@ def search_lateral(spec: LateralSpec, drilling: Drilling, *, storage: str, seed:
         rate = ran / max(time.perf_counter() - t0, 1e-9)
         trials = [t for t in study.get_trials(deepcopy=False)
                   if t.state == optuna.trial.TrialState.COMPLETE]
-    feas = [t for t in trials if _constraint(t) <= 0.0]
+    feas = [t for t in trials if _feasible(t)]
+    standing = [t for t in trials if _constraint(t, BUCKLING_CONSTRAINT) <= 0.0]
+    if not standing:
+        best = min(trials, key=lambda t: _constraint(t, BUCKLING_CONSTRAINT))
+        short = _constraint(best, BUCKLING_CONSTRAINT)
+        raise InfeasibleError("lateral", [Violation(
+            "buckling_margin", short, "1",
+            f"every trial's BHA buckles: the best critical WOB is "
+            f"{spec.min_buckling_margin - short:.3g} x W_0 vs the required "
+            f"{spec.min_buckling_margin:g}, mass {best.values[0]:.0f} kg")])
     if not feas:
-        best = min(trials, key=_constraint)
+        best = min(standing, key=_constraint)
         raise InfeasibleError("lateral", [Violation(
             "linear_orbit_over_clearance", _constraint(best), "1",
             f"best worst-case 1X orbit {_constraint(best) + spec.orbit_target:.3g} of the "

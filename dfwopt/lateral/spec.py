@@ -2,7 +2,9 @@
 
 SI after loading; engineering units accepted ("165 rpm", "3 deg", "600 N*s/m", "12 in"). The
 BHA is a :class:`~dfwopt.models.fem.assembly.FEMSpec` (``[lateral.bha]``: collar sections from the
-bit up, the stabilisers of the baseline design, the structural damping); the combined
+bit up, the stabilisers of the baseline design, the structural damping; its static axial load
+is W_0 of ``[drilling.bha]`` and the mud of ``[drilling]``, ``[lateral.bha.axial_load]`` holds
+only the ``geometric_stiffness`` switch); the combined
 axial-lateral PPMDs of the baseline design are ``[[lateral.ppmds]]``
 (:class:`~dfwopt.models.fem.assembly.Attachment`: one proof mass on axial, torsional and two
 lateral spring/dampers). Their depths are the PPMD locations of the design; the design
@@ -16,7 +18,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from dfwopt.models.fem.assembly import Attachment, FEMSpec
+from dfwopt.models.fem.assembly import Attachment, AxialLoad, FEMSpec
 from dfwopt.core.units import rpm_to_rad_s
 from dfwopt.core.schema import opt, q
 
@@ -99,6 +101,9 @@ class LateralSpec:
                                               "1X resonances of the spans are sharp: 2 rpm steps)")
     orbit_target: float = q("1", 0.6, doc="linear forced orbit / clearance a candidate must "
                                           "stay under (the margin for the nonlinear effects)")
+    min_buckling_margin: float = q("1", 1.0, doc="critical WOB / W_0 a design's BHA must "
+                                   "reach (below 1 it is buckled at W_0: no linear forced orbit "
+                                   "exists)")
     # verification
     n_verify_speeds: int = opt(3, ge=1, doc="speeds over speed_range simulated per candidate "
                                             "(plus the seed speed and its linear worst speed)")
@@ -133,6 +138,12 @@ class LateralSpec:
                                                     f"[0, {len(self.bha.sections) - 1}]")
         if self.bha.attachments:
             yield "bha.attachments", "put the PPMDs in [[lateral.ppmds]] (the design changes them)"
+        load = self.bha.axial_load
+        for key, where in (("static_load", "[drilling.bha] static_load"),
+                           ("mud_density", "[drilling] mud_density")):
+            if getattr(load, key) != getattr(AxialLoad(), key):
+                yield f"bha.axial_load.{key}", (f"the lateral stage loads its BHA with {where}; "
+                                                "state it there")
         if not self.bha.stabilisers:
             yield "bha.stabilisers", "at least one stabiliser is needed (its damping is designed)"
         for key in ("speed_range", "ppmd_mass", "lateral_stiffness", "lateral_damping",

@@ -13,7 +13,7 @@ from .. import search
 from dfwopt.core.stage import StageOutcome
 from dfwopt.models.drilling import Drilling
 from .figures import draw_orbit_figure
-from .model import operating_speeds, seed_design
+from .model import LateralDesign, operating_speeds, seed_design
 from .result import LateralResult
 from .search import _objective_speeds, candidate, linear_model, search_lateral
 from .spec import LateralSpec
@@ -69,6 +69,7 @@ def run_lateral_stage(spec: LateralSpec, drilling: Drilling, *, out_dir: Path,
                    f"{found.trials_per_s:.3g} trials/s")
     speeds = _objective_speeds(spec, quick)
     lin = linear_model(spec, drilling)
+    bare = lin.buckling(LateralDesign(0.0, ()))
     seed_c = candidate(spec, drilling, seed_design(spec), "seed values", speeds, lin)
     todo = list(found.candidates) + [seed_c]
     done, wall, sim = [], 0.0, 0.0
@@ -100,7 +101,7 @@ def run_lateral_stage(spec: LateralSpec, drilling: Drilling, *, out_dir: Path,
                             spec, None, quick))),
                         orbit_target=spec.orbit_target, initial=spec.initial,
                         cg_depth=spec.cg_depth, speed=spec.speed, study=study, performance=perf,
-                        histories=hist)
+                        histories=hist, bare_buckling=bare)
     try:
         return replace(res, figures=draw_orbit_figure(res, Path(out_dir)))
     except Exception as exc:  # noqa: BLE001 - a figure never costs the design

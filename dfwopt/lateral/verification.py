@@ -24,7 +24,13 @@ and the PPMDs as DOFs. Over the steady window at the end of each run:
 Failing metrics (:class:`~dfwopt.lateral.spec.LateralLimits`): contact fraction above its limit,
 a whirl kind not allowed (backward, rolling and mixed by default) at any location, the
 axial-velocity amplitude, and the bending-moment range when a limit is set; a diverged run
-fails.
+fails. Before any run: the BHA's critical WOB over W_0 (:mod:`dfwopt.models.fem.buckling`) must
+reach ``min_buckling_margin`` (a buckled BHA lies on the wall whatever a finite run shows).
+
+The simulated BHA is loaded as it drills: W_0 of ``[drilling.bha]`` at the bit and the weight
+buoyed in ``[drilling] mud_density`` (the geometric stiffness in its K); the bit's bending
+rotation then adds to the WOB's tilt (the simulator's ``tilt_feedback``, on with the
+geometric stiffness).
 """
 from __future__ import annotations
 
@@ -40,6 +46,7 @@ from dfwopt.core.units import rad_s_to_rpm
 from dfwopt.analysis.whirl import whirl_metrics
 from dfwopt.models.timoshenko import DOF_NAMES, element_matrices
 from dfwopt.core.verdict import Check, Verdict
+from dfwopt.models.fem.buckling import buckling_margin
 from .model import LateralDesign, clearances, design_fem
 from .spec import LateralSpec
 
@@ -170,7 +177,7 @@ def simulate_design(spec: LateralSpec, drilling: Drilling, design: LateralDesign
                     ) -> DesignRuns:
     """Simulate a design at ``speeds`` [rad/s] (one batched call) and compute its metrics."""
     import time
-    model = assemble(design_fem(spec, design))
+    model = assemble(design_fem(spec, design, drilling.bha.static_load, drilling.mud_density))
     sm = FS.prepare(model, lateral=True)
     lat = fem_lateral(spec, drilling)
     T = spec.t_end if t_end is None else t_end
@@ -186,7 +193,8 @@ def simulate_design(spec: LateralSpec, drilling: Drilling, design: LateralDesign
     runs = tuple(_run_metrics(spec, drilling, model, res, p, win) for p in range(sp.size))
     return DesignRuns(design, model, res, runs, wall, T * sp.size,
                       extra={"hole_diameter": lat.wellbore_diameter,
-                             "bit_clearance": lat.bit_clearance, "window": win, "t_end": T})
+                             "bit_clearance": lat.bit_clearance, "window": win, "t_end": T,
+                             "buckling": buckling_margin(model)})
 
 
 def _run_metrics(spec, drilling, model, res, p, win) -> RunMetrics:
@@ -224,6 +232,10 @@ def verdict_of(spec: LateralSpec, runs: DesignRuns, name: str) -> Verdict:
     lim = spec.limits
     checks, notes = [], []
     allowed = set(lim.allowed_whirl)
+    b = runs.extra.get("buckling")
+    if b is not None:
+        checks.append(Check("buckling_margin", min(b.margin_ratio, 1e300),
+                            spec.min_buckling_margin, "1", sense=">=", scenario="static"))
     for r in runs.runs:
         where = f"{rad_s_to_rpm(r.speed_rad_s):.4g} rpm"
         if r.diverged:
