@@ -35,10 +35,11 @@ Model (SI; seed eqs 3.1-3.32, docs/theory/fem.md)
 * Lateral WOB from the bit tilt (3.28): the bit axis is tilted by ``alpha`` rotating with the bit
   angle (the lumped ``WOB sin(alpha) e^{i phi}``) plus, with ``tilt_feedback``, the bending
   rotation of the bit node; the rock pushes back along the bit axis: laterally
-  ``-WOB tau`` at the bit node, axially ``WOB sqrt(1 - |tau|^2)``. ``tilt_feedback`` is off
-  by default: the FE model has no geometric (axial-load) stiffness, so the bending feedback
-  alone acts as a follower load without the P-delta terms that belong with it, and on an
-  unstabilised collar it buckles the BHA onto the wall (460 kN at the bit in a test case).
+  ``-WOB tau`` at the bit node, axially ``WOB sqrt(1 - |tau|^2)``. ``tilt_feedback`` is on
+  by default when the FE model carries the geometric (axial-load, P-delta) stiffness of its
+  static load (:class:`~dfwopt.models.fem.assembly.AxialLoad`, the default), off for an
+  unloaded model: without the P-delta terms that belong with it the bending feedback alone
+  acts as a follower load and on an unstabilised collar buckles the BHA onto the wall.
   A laterally pinned bit
   (``bit_lateral = "pinned"``) reacts the lateral part in its gauge hole.
 * Mass unbalance (3.4-3.5): ``m_i e_0 w_i^2 (cos phi_i, sin phi_i)`` at every node of the
@@ -128,7 +129,9 @@ class FEMLateral:
     unbalanced_sections: tuple[int, ...] | None = opt(None, doc="indices into sections + "
                                                                 "drill_pipe; default: the BHA")
     wob_inclination: float = q("rad", math.radians(3.0), ge=0.0, doc="bit tilt alpha (3.28)")
-    tilt_feedback: bool = opt(False, doc="add the bit node's bending rotation to the tilt")
+    tilt_feedback: bool | None = opt(None, doc="add the bit node's bending rotation to the "
+                                     "tilt (default: when the model has the geometric "
+                                     "stiffness)")
 
 
 @dataclass(frozen=True, eq=False)
@@ -744,7 +747,9 @@ def _kernel_arrays(sm, bit, lat, node_mass, nodes) -> dict:
         st_k, st_c = model.stabiliser_stiffness[sel], model.stabiliser_damping[sel]
         st_cl = model.stabiliser_clearance[sel]
         lp = np.array([lat.contact_stiffness, lat.contact_damping, lat.wall_friction,
-                       lat.friction_regularisation, 1.0 if lat.tilt_feedback else 0.0,
+                       lat.friction_regularisation,
+                       1.0 if (model.has_geometric_stiffness if lat.tilt_feedback is None
+                               else lat.tilt_feedback) else 0.0,
                        lat.bit_wall_friction])
     else:
         st_node = np.zeros(0, np.int64)
