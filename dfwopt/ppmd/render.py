@@ -80,9 +80,31 @@ def render_section(doc, outcome, out_dir) -> None:
               f"{cap(b, 'basin_margin_velocity_capped')}"
               + (f"; the seed's universal tuning {100 * u['basin_margin_depth_fraction']:.3g} % "
                  f"and {1e3 * u['basin_margin_velocity_m_per_s']:.3g} mm/s." if u else "."))
+    _buckling_sentence(doc, res)
     fig = res.figures.get("histories")
     if fig is not None:
         embed_figure(doc, fig, out_dir, "Penetration, axial and rotary velocity, WOB and TOB "
                      "from a start-up, with and without the PPMD (Figs 5.17-5.32 style)")
     elif res.history_error:
         doc.p(f"(time-history figure not drawn: {res.history_error})")
+
+
+def _buckling_sentence(doc, res) -> None:
+    """On a FEM drilling model: the string's buckling margin at W_0 (``res.buckling``),
+    chosen by its value."""
+    b = getattr(res, "buckling", None)
+    if not b:
+        return
+    wcr, w0, r = b["critical_wob_n"], b["static_load_n"], b["margin_ratio"]
+    if wcr is None:
+        doc.p(f"Buckling ({b['model']}): no WOB buckles the string.")
+        return
+    npt = b["neutral_point_m"]
+    where = (f"the neutral point {npt:.0f} m above the bit" if npt is not None
+             else "compressed along its whole length")
+    doc.p(f"Buckling ({b['model']}, the axial-load stiffness of W_0 = {w0 / 1e3:,.0f} kN and the "
+          f"buoyed weight; {where}): the string buckles laterally at a WOB of "
+          f"{wcr / 1e3:,.0f} kN, {r:.2f} times W_0, "
+          + ("so it is buckled at W_0 and lies on the wall between its supports (the drilling "
+             "verification runs on the axial and torsional blocks, which the geometric stiffness "
+             "leaves unchanged)." if b["buckled"] else "so it stands at W_0."))

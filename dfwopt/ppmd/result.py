@@ -143,6 +143,8 @@ class PPMDResult:
     scenarios: tuple = field(default=(), repr=False, compare=False)
     #: the figures the stage drew (name -> PNG; "histories": the start-up time histories)
     figures: Mapping[str, Path] = field(default_factory=dict, repr=False, compare=False)
+    #: on a FEM ``[drilling] model``: the string's buckling at W_0 (:func:`fem_buckling`)
+    buckling: Mapping = field(default_factory=dict, compare=False)
 
     @property
     def design(self) -> PPMDDesign | None:
@@ -191,4 +193,19 @@ class PPMDResult:
             d["basin_margin_point"] = pt(bm["point"])
             if "seed_universal_tuning" in bm and "seed_universal_tuning" in d:
                 d["seed_universal_tuning"] |= bm["seed_universal_tuning"]
+        if self.buckling:
+            d["buckling"] = dict(self.buckling)
         return d
+
+
+def fem_buckling(drilling, ppmd: PPMD | None = None) -> dict:
+    """The ``ppmd.buckling`` entry on a FEM ``[drilling] model`` (empty on the lumped one): the
+    string's critical WOB and its margin at W_0 with the PPMD's weight at its attachment
+    (:func:`dfwopt.models.fem.buckling.buckling_margin`; docs/theory/fem.md)."""
+    if drilling.model == "lumped":
+        return {}
+    from dfwopt.models.fem.assembly import Attachment
+    from dfwopt.models.fem.buckling import buckling_margin
+    from dfwopt.verification.disturbances import fem_ppmd_depth
+    att = () if ppmd is None else (Attachment.from_ppmd(fem_ppmd_depth(drilling), ppmd),)
+    return buckling_margin(drilling.fem_model(att)).to_dict() | {"model": drilling.model}

@@ -25,6 +25,7 @@ from .. import search
 from dfwopt.core.stage import StageOutcome
 from dfwopt.models.lumped.params import PPMD
 from dfwopt.models.drilling import Drilling
+from .result import fem_buckling
 from .model import ppmd_from_ratios
 from .result import PPMDResult, unique_labels
 from .search import (SearchOutcome, candidate, min_mass_by_simulation, robust_by_simulation,
@@ -108,6 +109,7 @@ def run_ppmd_stage(spec: PPMDSpec, drilling: Drilling, *, out_dir: Path,
                      verification_points=tuple(vpoints),
                      no_ppmd_worst_abscissa=float(found.no_ppmd_abscissa.max()),
                      universal=universal, study=study, bit=drilling.pdc,
+                     buckling=fem_buckling(drilling, best.ppmd if best else None),
                      histories=hist, history_point=where, history_error=why,
                      basin_margins=basin,
                      scenarios=tuple(spec.verification.scenario_items()))
