@@ -48,7 +48,7 @@ __all__ = ["PDCBit", "DepthOfCutGains", "RollerConeBit", "friction_coefficient",
 
 # --- kernel parameter layout (bp[off + i]) -------------------------------------------------
 (B_KIND, B_N, B_WC, B_TC, B_WF, B_TF, B_MU0, B_COUL, B_S0, B_B, B_ROP, B_DEPTHTQ, B_A,
- NBIT) = range(14)
+ B_BAND, NBIT) = range(15)
 KIND_PDC, KIND_ROLLER_CONE = 0.0, 1.0
 
 
@@ -100,11 +100,21 @@ def pdc_forces(bp, off, d, w):
 
     Returns ``(wob [N], tob [N m], capacity [N m])``; ``capacity`` is the torque the rock can
     hold on a stuck bit (cutting torque plus, for Coulomb friction, static friction). All zero
-    off bottom (d <= 0): bit-bounce (3.13-3.19)."""
+    off bottom (d <= 0): bit-bounce (3.13-3.19). With a contact band ``bp[off + B_BAND]`` =
+    delta > 0 (:attr:`PDCBit.contact_band`; 0 in the seed's law) the wear-flat terms switch
+    on as ``3 s^2 - 2 s^3``, s = d / delta, over 0 < d < delta instead of at once."""
     if d <= 0.0:
         return 0.0, 0.0, 0.0
     coul = bp[off + B_COUL] > 0.0
     tc = bp[off + B_TC] * d
+    band = bp[off + B_BAND]
+    if band > 0.0 and d < band:
+        s = d / band
+        g = s * s * (3.0 - 2.0 * s)
+        wob = bp[off + B_WC] * d + bp[off + B_WF] * g
+        tob = tc + bp[off + B_TF] * friction_coefficient(w, bp[off + B_MU0], coul) * g
+        cap = tc + (bp[off + B_TF] * bp[off + B_MU0] * g if coul else 0.0)
+        return wob, tob, cap
     wob = bp[off + B_WC] * d + bp[off + B_WF]
     tob = tc + bp[off + B_TF] * friction_coefficient(w, bp[off + B_MU0], coul)
     cap = tc + (bp[off + B_TF] * bp[off + B_MU0] if coul else 0.0)
@@ -197,6 +207,10 @@ class PDCBit:
     formation_stiffness: float | None = q("N/m", None, typical="formation_stiffness",
                                           doc="k_c override")
     friction_law: str = opt("stribeck", doc="'stribeck' (3.19) or 'coulomb'")
+    contact_band: float = q("m", 0.0, ge=0.0,
+                            doc="depth of cut over which the wear-flat load switches on "
+                                "(0: at once, the seed's law; > 0: the smooth switch the "
+                                "periodic-orbit shooting uses)")
 
     def _check(self):
         if self.friction_law not in ("stribeck", "coulomb"):
@@ -329,6 +343,7 @@ class PDCBit:
         bp[B_MU0] = self.friction_coefficient
         bp[B_COUL] = 1.0 if self.coulomb else 0.0
         bp[B_A] = self.radius
+        bp[B_BAND] = self.contact_band
         return bp
 
 

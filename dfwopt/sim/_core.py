@@ -114,9 +114,10 @@ H_X, H_V, H_PHI, H_W = range(4)
 #: k_window, its second half from k_half; every rec_every-th step recorded (n_rec at most);
 #: ``resume``: start from the ring given (else prefill it from the linear history hist0);
 #: ``nout``: length of the model's ``out``
-Grid = namedtuple("Grid", "k0 n_steps k_window k_half rec_every n_rec record dt resume nout")
-#: the batch's arrays the core reads and fills (see :func:`integrate`)
-Io = namedtuple("Io", "state stuck ring newest pointer hist0 status acc rec")
+Grid = namedtuple("Grid", "k0 n_steps k_window k_half rec_every n_rec record resume nout")
+#: the batch's arrays the core reads and fills (see :func:`integrate`); ``dt`` (P,) each run's
+#: step [s]
+Io = namedtuple("Io", "state stuck ring newest pointer hist0 status acc rec dt")
 
 
 @dataclass(frozen=True)
@@ -129,11 +130,12 @@ class RunState:
     (step - 1 - newest + a) dt``) at column ``a % L``; ``newest`` (P,) the absolute index of
     the newest sample (the one at ``(step - 1) dt``); ``pointer`` (P,) where the delay search
     starts (a hint: any value gives the same result); ``drive_angle_rad`` and ``ramp_s`` (P,)
-    the top drive's law ``theta_d(t)`` (offset and start-up ramp) of the runs.
+    the top drive's law ``theta_d(t)`` (offset and start-up ramp) of the runs; ``dt`` [s] the
+    step, or a (P,) array of each run's own step.
     """
 
     step: int
-    dt: float
+    dt: float | np.ndarray
     state: np.ndarray
     stuck: np.ndarray
     ring: np.ndarray
@@ -143,8 +145,8 @@ class RunState:
     ramp_s: np.ndarray
 
     @property
-    def t(self) -> float:
-        """Time [s] of the state."""
+    def t(self) -> float | np.ndarray:
+        """Time [s] of the state (per run when ``dt`` is per run)."""
         return self.step * self.dt
 
 
@@ -466,7 +468,7 @@ def run_one(batch, p, io, g):
     ``io`` (:class:`Io`). No ``cache=True`` here: cached inside each model's entry point (see
     the module docstring)."""
     m = select(batch, p)
-    dt = g.dt
+    dt = io.dt[p]
     h = dt
     L = io.ring.shape[2]
     mask = L - 1
@@ -561,6 +563,19 @@ def run_one(batch, p, io, g):
 
 
 # ============================================================================ the batch
+def _steps(dt, P: int) -> np.ndarray:
+    """Each run's step [s] as a (P,) array of positive finite values."""
+    d = np.array(np.broadcast_to(np.asarray(dt, float), (P,)), float)
+    if not np.all(np.isfinite(d) & (d > 0)):
+        raise ValueError("dt: each run's step must be a positive finite time [s]")
+    return d
+
+
+def _step_out(dt):
+    """The step as given: a float, or a copy of the (P,) array."""
+    return float(dt) if np.ndim(dt) == 0 else np.array(dt, float)
+
+
 def integrate(entry, batch, P, state0, stuck0, grid_steps, dt, *, nout, nacc, nch, L,
               hist0=None, start=None, keep_state=False, drive=None):
     """Run a model's compiled ``entry(batch, io, grid)`` over P runs (Python side).
@@ -571,7 +586,11 @@ def integrate(entry, batch, P, state0, stuck0, grid_steps, dt, *, nout, nacc, nc
     ``(n_steps, k_window, rec_every, n_rec, record)`` relative to the start step; ``L`` ring
     samples; ``nout``, ``nacc``, ``nch`` the model's ``out`` length, accumulators, recorded
     channels; ``drive`` (P, 2) the top drive's (offset [rad], ramp [s]) for the returned state.
-    Returns (rec (P, nch, n_rec), acc (P, nacc), status (P,), RunState or None)."""
+    ``dt`` [s]: the step of every run, or a (P,) array of each run's own step (all runs take
+    the same number of steps; the periodic-orbit shooting of :mod:`dfwopt.analysis.bit_bounce`
+    runs each orbit in steps of its own period over a fixed count); the returned state's ``dt``
+    is what was given. Returns (rec (P, nch, n_rec), acc (P, nacc), status (P,), RunState or
+    None)."""
     n_steps, k_window, rec_every, n_rec, record = grid_steps
     if start is not None:
         if start.ring.shape[:2] != (P, 4) or start.state.shape[0] != P:
@@ -595,16 +614,17 @@ def integrate(entry, batch, P, state0, stuck0, grid_steps, dt, *, nout, nacc, nc
         hist0 = np.ascontiguousarray(hist0, dtype=float)
     io = Io(state=state, stuck=stuck, ring=ring, newest=newest, pointer=pointer, hist0=hist0,
             status=np.zeros(P, np.int64), acc=np.zeros((P, nacc)),
-            rec=np.full((P, nch if record else 0, max(n_rec, 1) if record else 0), np.nan))
+            rec=np.full((P, nch if record else 0, max(n_rec, 1) if record else 0), np.nan),
+            dt=_steps(dt, P))
     k_end = k0 + n_steps
     g = Grid(k0=k0, n_steps=n_steps, k_window=k0 + k_window,
              k_half=(k0 + k_window + k_end) // 2, rec_every=rec_every, n_rec=max(n_rec, 1),
-             record=bool(record), dt=float(dt), resume=start is not None, nout=nout)
+             record=bool(record), resume=start is not None, nout=nout)
     entry(batch, io, g)
     final = None
     if keep_state or start is not None:
         drive = np.asarray(drive, float)
-        final = RunState(step=k_end, dt=float(dt), state=io.state, stuck=io.stuck,
+        final = RunState(step=k_end, dt=_step_out(dt), state=io.state, stuck=io.stuck,
                          ring=io.ring, newest=io.newest, pointer=io.pointer,
                          drive_angle_rad=drive[:, 0].copy(), ramp_s=drive[:, 1].copy())
     return io.rec, io.acc, io.status, final

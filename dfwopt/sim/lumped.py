@@ -354,7 +354,8 @@ def simulate(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, *, formation_st
 
 
 def simulate_from_state(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, start: RunState, *,
-                        t_end: float, formation_stiffness=None,
+                        t_end: float | None = None, n_steps: int | None = None,
+                        formation_stiffness=None,
                         ppmd: PPMD | Sequence[PPMD | None] | None = None,
                         shock_absorber: ShockAbsorber | Sequence[ShockAbsorber | None] | None
                         = None, unsprung_mass=0.0, proof_masses: ProofMasses | None = None,
@@ -372,6 +373,11 @@ def simulate_from_state(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, star
     histories and ``judge_from_s`` (absolute time [s]) are this call's. One call over 0..T
     equals two calls over 0..T/2 and T/2..T to round-off (tests/test_drillstring_sim.py): the
     state and ring carry everything a step reads. Returns ``(SimResult, RunState at the end)``.
+
+    The duration is ``t_end`` [s] or, instead, ``n_steps`` steps. A ``start`` whose ``dt`` is a
+    (P,) array (each run in steps of its own size, as the periodic-orbit shooting of
+    :mod:`dfwopt.analysis.bit_bounce` builds it: an orbit's period in a fixed number of steps)
+    takes ``n_steps`` and ``record=False``; its metrics count each run's own steps.
     """
     if not isinstance(start, RunState):
         raise ValueError(f"start: expected a RunState, got {type(start).__name__}")
@@ -381,12 +387,24 @@ def simulate_from_state(bha: BHA, bit: PDCBit | RollerConeBit, speed_rad_s, star
     if start.state.shape != (P, mdl.NS):
         raise ValueError(f"start: state of shape {start.state.shape}, the model's is "
                          f"{(P, mdl.NS)}")
+    per_run = np.ndim(start.dt) > 0
+    if (t_end is None) == (n_steps is None):
+        raise ValueError("t_end, n_steps: give exactly one of them")
+    if per_run and (n_steps is None or record):
+        raise ValueError("start: a state with a step per run takes n_steps and record=False")
+    if n_steps is not None:
+        if not (isinstance(n_steps, (int, np.integer)) and n_steps >= 1):
+            raise ValueError(f"n_steps: must be an integer >= 1, got {n_steps!r}")
+        dt_ref = float(np.max(start.dt))
+        t_end = int(n_steps) * dt_ref
+    else:
+        dt_ref = float(start.dt)
     if not (t_end > 0 and math.isfinite(t_end)):
         raise ValueError(f"t_end: must be > 0 s, got {t_end}")
     mdl.par[:, K.P_TJUDGE] = _broadcast(judge_from_s, (P,), "judge_from_s")
     mdl.par[:, K.P_TH0] = start.drive_angle_rad
     mdl.par[:, K.P_RAMP] = start.ramp_s
-    grid = time_grid(t_end, start.dt, window_s, record_dt, record)
+    grid = time_grid(t_end, dt_ref, window_s, record_dt, record)
     return _integrate(mdl, grid, start.dt, start.ring.shape[2], (), start=start,
                       keep_state=True)
 
@@ -489,13 +507,14 @@ def _integrate(mdl: _Model, grid, dt, L, inits, *, x0=None, stuck0=None, hist0=N
         raise ValueError(f"record: the histories would take {rec_bytes / 1e9:.1f} GB; pass "
                          "record=False (metrics only) or a coarser record_dt")
     rec, acc, status, final = K.simulate_batch(
-        mdl.par, x0, stuck0, *mdl.pm, float(dt), (n_steps, k_window, rec_every, n_rec, record),
+        mdl.par, x0, stuck0, *mdl.pm, dt, (n_steps, k_window, rec_every, n_rec, record),
         L, hist0=hist0, start=start, keep_state=keep_state)
     diverged = status != K.STATUS_OK
     metrics = Metrics.from_accumulators(acc, diverged, dt, win)
-    t = np.arange(n_rec) * dt * rec_every
+    dt_ref = float(np.max(dt))
+    t = np.arange(n_rec) * dt_ref * rec_every
     if start is not None:
-        t = start.t + t
+        t = (start.t if np.ndim(start.dt) == 0 else float(np.max(start.t))) + t
     if not record:
         empty = np.zeros((P, 0))
         hist = {c: empty for c in _CHANNELS}
@@ -510,7 +529,7 @@ def _integrate(mdl: _Model, grid, dt, L, inits, *, x0=None, stuck0=None, hist0=N
                     lateral_acceleration_y=hist["ay"], lateral_acceleration_z=hist["az"],
                     angular_acceleration=hist["wdot"],
                     proof_mass_displacement=pmd, diverged=diverged, status=status,
-                    metrics=metrics, dt=float(dt), speed_rad_s=mdl.w_d,
+                    metrics=metrics, dt=dt_ref, speed_rad_s=mdl.w_d,
                     formation_stiffness_n_per_m=mdl.kc, initial=inits)
     return res, final
 
