@@ -1,0 +1,112 @@
+"""Bit-bounce orbits of the lumped drilling model (dfwopt.analysis.bit_bounce)."""
+import math
+
+import numpy as np
+import pytest
+
+from dfwopt.analysis import bifurcation as bf
+from dfwopt.analysis import bit_bounce as bb
+from dfwopt.analysis.onset import linear_onset_rpm
+from dfwopt.models.bits import PDCBit
+from dfwopt.models.lumped.params import BHA
+from dfwopt.sim.lumped import simulate
+from dfwopt.core.units import rpm_to_rad_s
+
+BHA0 = BHA()
+KC = 134.4e6
+
+
+@pytest.fixture(scope="module")
+def hopf():
+    return bb.hopf_points(BHA0, PDCBit(), KC, onset_only=True)[0]
+
+
+@pytest.fixture(scope="module")
+def flow(hopf):
+    return bb.BitBounceFlow(BHA0, PDCBit().with_stiffness(KC), speed_rpm=hopf.speed_rpm,
+                            formation_stiffness_n_per_m=KC, period_s=2 * math.pi / hopf.omega)
+
+
+def test_hopf_point_is_the_onset_of_the_linearised_delay_model_within_0_1_rpm(hopf):
+    # the Stribeck-free linearisation with the state-dependent delay (an independent solve:
+    # one batched Chebyshev stability grid) and the seed's axial model
+    sd = linear_onset_rpm([KC], BHA0, PDCBit(), state_delay=True).onset_rpm[0]
+    assert abs(hopf.speed_rpm - sd) < 0.1
+    assert hopf.seed_axial_onset_rpm == pytest.approx(
+        linear_onset_rpm([KC], BHA0, PDCBit()).onset_rpm[0])
+    assert 0.1 < hopf.seed_axial_onset_rpm - hopf.speed_rpm < 0.5
+    assert hopf.unstable_below and hopf.abscissa_slope < 0
+    # the crossing frequency is near the axial frequency sqrt(k_c / m) (Hopf of bit-bounce)
+    assert hopf.omega == pytest.approx(math.sqrt(KC / BHA0.mass), rel=0.5)
+
+
+def test_steady_drilling_is_a_fixed_point_of_the_flow_for_any_time(flow, hopf):
+    u = flow.equilibrium(hopf.speed_rpm)
+    Y = flow(np.repeat(u[None], 3, 0), np.array([0.05, 0.1132, 0.2]), np.full(3, hopf.speed_rpm))
+    assert np.max(np.abs(Y - u)) < 1e-10
+
+
+def test_flow_equals_the_simulator_from_the_same_start(flow, hopf):
+    """A kicked steady start run by the simulator for 2 s, then its state advanced 0.3 s by
+    the flow and by the simulator: the same state to the interpolation error of the history."""
+    w = rpm_to_rad_s(np.array([hopf.speed_rpm]))
+    r, st = simulate(BHA0, flow.bit, w, formation_stiffness=[KC], t_end=2.0,
+                     perturbation_m_per_s=5e-3, return_state=True, record=False,
+                     dt=flow.h)
+    u0 = flow.state_of(st)[0]
+    r2, st2 = simulate(BHA0, flow.bit, w, formation_stiffness=[KC], t_end=2.0 + flow.steps * flow.h,
+                       perturbation_m_per_s=5e-3, return_state=True, record=False, dt=flow.h)
+    u1 = flow.state_of(st2)[0]
+    Y = flow(u0[None], np.array([flow.steps * flow.h]), np.array([hopf.speed_rpm]))[0]
+    assert np.max(np.abs(Y - u1)) < 2e-3 * max(1.0, np.max(np.abs(u1)))
+
+
+def test_flow_rejects_a_history_shorter_than_a_blade_pitch(flow, hopf):
+    u = flow.equilibrium(hopf.speed_rpm)
+    u[flow._hist["hp"]] *= 0.2      # the bit turned a fifth as far: the delay is not covered
+    assert np.all(np.isnan(flow(u[None], np.array([0.1]), np.array([hopf.speed_rpm]))))
+
+
+def test_the_large_bounce_cycle_of_a_simulation_converges_and_is_stable():
+    br = bb.continue_in(BHA0, PDCBit(), speed_rpm=140.0, formation_stiffness_n_per_m=KC,
+                        p_range=(130.0, 141.0), max_points=3)
+    o = br.branch.orbits[0]
+    assert o.converged and o.stable and o.tags["off_bottom"]
+    # the amplitude the brute-force simulation shows (about 26 mm/s at 140 rpm)
+    assert br.amplitude_m_per_s()[0] == pytest.approx(0.0262, rel=0.05)
+    rows = br.rows()
+    assert set(rows[0]) == {"parameter_value", "amplitude_m_per_s", "period_s", "stable",
+                            "max_multiplier_abs", "off_bottom", "label"}
+
+
+def test_branch_from_the_hopf_point_starts_at_zero_amplitude_and_grows(flow, hopf):
+    br = bb.bounce_branch(flow, hopf, (120.0, 160.0), max_points=8)
+    A = br.amplitude_m_per_s()
+    assert br.origin == "hopf" and br.rows()[0]["label"] == "hopf"
+    assert A[0] < 1e-3 and np.all(np.diff(A) > 0)
+    assert abs(br.branch.orbits[0].p - hopf.speed_rpm) < 0.01
+    assert br.branch.orbits[0].T == pytest.approx(2 * math.pi / hopf.omega, rel=1e-3)
+
+
+def test_contact_band_zero_is_the_seeds_law_and_a_band_softens_only_the_wear_flat_term():
+    from dfwopt.models import bits
+    b = PDCBit()
+    bp0 = b.kernel_parameters()
+    bp1 = PDCBit(contact_band=1e-4).kernel_parameters()
+    d = 4e-5
+    w0, t0, c0 = bits.pdc_forces(bp0, 0, d, 10.0)
+    w1, t1, c1 = bits.pdc_forces(bp1, 0, d, 10.0)
+    g = (0.4 ** 2) * (3 - 0.8)
+    assert w0 == pytest.approx(b.cutting_wob_per_depth * d + b.friction_wob)
+    assert w1 == pytest.approx(b.cutting_wob_per_depth * d + b.friction_wob * g)
+    assert bits.pdc_forces(bp1, 0, 2e-4, 10.0) == bits.pdc_forces(bp0, 0, 2e-4, 10.0)
+
+
+def test_sweep_up_from_a_bounce_keeps_bouncing_above_the_onset_and_down_from_steady_does_not(hopf):
+    b = PDCBit().with_stiffness(KC)
+    speeds = np.array([136.0, 140.0, 144.0])
+    up, _ = bb.sweep(BHA0, b, KC, speeds, start="bounce")
+    down, _ = bb.sweep(BHA0, b, KC, speeds[::-1], start="steady")
+    assert np.all(up.off_bottom_fraction > 0) and np.all(up.amplitude_m_per_s > 0.015)
+    assert np.all(down.amplitude_m_per_s < 1e-4)      # above the onset: steady stays steady
+    assert up.last_bouncing_rpm() == 144.0 and math.isnan(down.last_bouncing_rpm())
