@@ -254,3 +254,35 @@ def test_every_figure_of_a_quick_run_keeps_its_texts_apart(drawn, tmp_path):
     for ax in rel.axes:
         assert _circle_radius(ax, "catcher clearance") == pytest.approx(
             r.amb.verification["catcher_clearance_m"] * 1e3)
+
+
+_REPORT_FIGURE_MODULES = ("dfwopt/amb/figures.py", "dfwopt/sim/figures.py",
+                          "dfwopt/catcher/figures.py", "dfwopt/lateral/figures.py",
+                          "dfwopt/apmd/figures.py", "dfwopt/sizing/render.py")
+
+
+@pytest.mark.parametrize("path", _REPORT_FIGURE_MODULES)
+def test_report_figures_ask_for_the_constrained_layout_and_never_tight_layout(path):
+    """Every figure a report helper draws asks for the constrained layout itself (a global
+    switch clashed with the gain-region colorbar), and none calls tight_layout over it."""
+    import ast
+    src = (Path(__file__).resolve().parents[1] / path).read_text()
+    tree = ast.parse(src)
+    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)
+             and isinstance(n.func, ast.Name) and n.func.id == "subplots"]
+    assert calls
+    bad = [n.lineno for n in calls
+           if not any(k.arg == "layout" and isinstance(k.value, ast.Constant)
+                      and k.value.value == "constrained" for k in n.keywords)]
+    assert not bad, f"{path}: subplots without layout='constrained' at lines {bad}"
+    assert "tight_layout" not in src
+
+
+def test_sizing_figures_keep_their_texts_apart(drawn, tmp_path):
+    import dfwopt
+    from dfwopt.sizing.render import sizing_figures
+    from dfwopt.sizing import size
+    res = size(dfwopt.load_problem("flywheel_1kwh").sizing)
+    figs = sizing_figures(res, tmp_path)
+    assert "stress" in figs and len(drawn) == len(figs)
+    _no_overlaps(drawn)

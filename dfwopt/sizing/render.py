@@ -54,7 +54,7 @@ def sizing_figures(record, out_dir: Path) -> dict[str, Path]:
     res = result_of(record)
     f = res.flywheel
     r, s_t, s_r = f.stress_profile()
-    fig, ax = subplots(figsize=(6, 3.6))
+    fig, ax = subplots(figsize=(6, 3.6), layout="constrained")
     ax.plot(r / IN, s_t / 1e6, label=r"hoop $\sigma_\theta$ (eq 2.2)")
     ax.plot(r / IN, s_r / 1e6, label=r"radial $\sigma_r$")
     ax.axhline(f.hoop_allowable / 1e6, ls="--", c="k", lw=0.8, label="hoop allowable")
@@ -68,7 +68,7 @@ def sizing_figures(record, out_dir: Path) -> dict[str, Path]:
     if dis is None:
         dis = getattr(record, "data", {}).get("discharge")
     if dis is not None:
-        fig, ax = subplots(figsize=(6, 3.2))
+        fig, ax = subplots(figsize=(6, 3.2), layout="constrained")
         ax.plot(dis.t / 3600, rad_s_to_rpm(dis.speed))
         ax.set_xlabel("time [h]")
         ax.set_ylabel("spin speed [rpm]")
