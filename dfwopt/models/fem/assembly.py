@@ -671,16 +671,20 @@ class FEMModel:
             out[np.ix_(full[keep], full[keep])] += self._element_geometric[e][np.ix_(keep, keep)]
         return out
 
-    def neutral_point(self, static_load: float | None = None) -> float:
+    def neutral_point(self, static_load: float | None = None, point_weights=()) -> float:
         """Height above the bit [m] where the static effective axial force changes from
         compression to tension (:class:`AxialLoad`): ``W_0 / w_b`` on a uniform string;
         ``inf`` when the whole string is in compression (or ``static_load`` is inf), 0 when
         none of it is. ``static_load``: another WOB [N] than the model's W_0 (the compression
-        shifts by the difference everywhere)."""
+        shifts by the difference everywhere); ``point_weights``: ``(node, weight [N])`` pairs
+        added to the model's (a design's proof masses: the elements above each carry that
+        much less compression)."""
         shift = 0.0 if static_load is None else float(static_load) - self.static_load
         if not math.isfinite(shift):
             return math.inf
         c = self.axial_compression + shift            # (n_el, 2): lower, upper end
+        for node, w in point_weights:
+            c[int(node):] -= float(w)
         z = self.node_depths
         for e in range(c.shape[0]):
             lo, hi = c[e]

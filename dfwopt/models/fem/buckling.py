@@ -138,17 +138,18 @@ def critical_wob(A: np.ndarray, B: np.ndarray, translations: np.ndarray | None =
         if free:
             Q = sla.null_space(np.stack(free, axis=1).T)
     Ar, Br = Q.T @ A @ Q, Q.T @ B @ Q
-    try:
-        mu, V = sla.eigh(Br, Ar)
+    last = Ar.shape[0] - 1
+    try:                                             # the largest mu = 1 / W of B phi = mu A phi
+        mu, V = sla.eigh(Br, Ar, subset_by_index=[last, last])
     except np.linalg.LinAlgError:
         return 0.0, None                             # nothing holds it laterally
-    k = int(np.argmax(mu))
-    if not mu[k] > 0:
+    if not mu[0] > 0:
         return math.inf, None
-    return 1.0 / float(mu[k]), Q @ V[:, k]
+    return 1.0 / float(mu[0]), Q @ V[:, 0]
 
 
-def buckling_margin(model: FEMModel) -> BucklingMargin:
+def buckling_margin(model: FEMModel, point_weights=(), pencil=None,
+                    per_weight=None) -> BucklingMargin:
     """The critical WOB of ``model`` and its margin at the model's W_0 (module docstring).
 
     Parameters
@@ -156,12 +157,23 @@ def buckling_margin(model: FEMModel) -> BucklingMargin:
     model : FEMModel
         An assembled string (:func:`dfwopt.models.fem.assembly.assemble`); its
         ``spec.axial_load`` states W_0 and the mud.
+    point_weights : sequence of (int, float)
+        ``(node, buoyed weight [N])`` added to the model's (a design's proof masses, without
+        re-assembly: :meth:`~dfwopt.models.fem.assembly.FEMModel.geometric_per_weight_at`).
+    pencil, per_weight : optional
+        :func:`lateral_pencil` of ``model`` and, per node of ``point_weights``, the lateral block
+        of ``geometric_per_weight_at(node)``, when the caller evaluates many designs.
 
     Returns
     -------
     BucklingMargin
     """
-    idx, A, B, T = lateral_pencil(model)
+    idx, A, B, T = lateral_pencil(model) if pencil is None else pencil
+    sub = np.ix_(idx, idx)
+    for node, w in point_weights:
+        dA = per_weight[int(node)] if per_weight is not None and int(node) in per_weight \
+            else model.geometric_per_weight_at(int(node))[sub]
+        A = A + float(w) * dA
     W_cr, phi = critical_wob(A, B, T)
     W0 = model.static_load
     peak = math.nan
@@ -177,6 +189,6 @@ def buckling_margin(model: FEMModel) -> BucklingMargin:
     return BucklingMargin(
         critical_wob_n=W_cr, static_load_n=W0,
         margin_ratio=(W_cr / W0 if W0 > 0 else math.inf),
-        neutral_point_m=model.neutral_point(),
-        critical_neutral_point_m=model.neutral_point(W_cr),
+        neutral_point_m=model.neutral_point(None, point_weights),
+        critical_neutral_point_m=model.neutral_point(W_cr, point_weights),
         mode_peak_depth_m=peak, geometric_stiffness=model.has_geometric_stiffness)
