@@ -19,8 +19,11 @@ from dfwopt.analysis.onset import fem_simulated_onset_rpm
 @pytest.fixture(scope="module")
 def bha_model():
     """The Table 5.1-consistent FEM-BHA (16 elements, 5 % stiffness damping), bit free
-    laterally so that the tilted WOB acts."""
-    return fem.assemble(fem.seed_bha_spec(n_elements=16, bit_lateral="free"))
+    laterally so that the tilted WOB acts; unloaded (no geometric stiffness): the constructed
+    whirl cases are the unloaded collar's (under 100 kN the unstabilised collar is buckled,
+    docs/theory/fem.md)."""
+    return fem.assemble(fem.seed_bha_spec(n_elements=16, bit_lateral="free",
+                                          axial_load=fem.AxialLoad(geometric_stiffness=False)))
 
 
 @pytest.fixture(scope="module")
