@@ -254,6 +254,14 @@ def test_every_figure_of_a_quick_run_keeps_its_texts_apart(drawn, tmp_path):
     for ax in rel.axes:
         assert _circle_radius(ax, "catcher clearance") == pytest.approx(
             r.amb.verification["catcher_clearance_m"] * 1e3)
+    import re
+    md = (tmp_path / "report.md").read_text()
+    html = (tmp_path / "report.html").read_text()
+    links = set(re.findall(r"\]\(#([\w.-]+)\)", md))
+    assert {"stage-amb", "stage-catcher", "appendix-catcher", "checks-ppmd"} <= links
+    assert links <= set(re.findall(r'<a id="([\w.-]+)">', md))
+    assert links <= set(re.findall(r' id="([\w.-]+)"', html))
+    assert md.index("## Summary") < md.index("## AMB") < md.index("## Appendix")
 
 
 _REPORT_FIGURE_MODULES = ("dfwopt/amb/figures.py", "dfwopt/sim/figures.py",
