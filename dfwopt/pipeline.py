@@ -157,6 +157,23 @@ class Result:
             return []
         return [row for v in st.verdicts for row in v.violations()]
 
+    def reasons(self) -> list[dict]:
+        """Why the stage that stopped the run failed, one row per candidate: ``stage``,
+        ``candidate``, ``reason`` (its failing checks in words), ``diverged``, ``n_checks``,
+        ``n_failing_checks`` and ``first_failure`` (the first failing check as a
+        :meth:`~dfwopt.core.verdict.Verdict.violations` row, None when none); a stage that
+        raised without an outcome gives its reasons as ``reason`` alone."""
+        if not isinstance(self.error, VerificationError):
+            return []
+        stage = getattr(self.error, "stage", "")
+        st = self.stages.get(stage)
+        if st is None or st.accepted or not st.verdicts:
+            return [{"stage": stage, "candidate": "", "reason": r} for r in self.error.reasons]
+        return [{"stage": v.stage, "candidate": v.candidate, "reason": v.reason,
+                 "diverged": bool(v.diverged), "n_checks": len(v.checks),
+                 "n_failing_checks": len(v.failing),
+                 "first_failure": next(iter(v.violations()), None)} for v in st.verdicts]
+
     def to_dict(self) -> dict:
         d: dict = {
             "dfwopt_version": __version__,
@@ -179,9 +196,13 @@ class Result:
                                       "unit": v.unit or "1", "detail": v.detail}
                                      for v in self.error.violations]
             if isinstance(self.error, VerificationError):
-                err["reasons"] = list(self.error.reasons)
+                err["reasons"] = self.reasons()
                 # every candidate's failing checks, one row each (value, bound, unit, sense)
                 err["violations"] = self.violations()
+                change = getattr(getattr(self.stages.get(err["stage"]), "result", None),
+                                 "what_to_change", ())
+                if change:
+                    err["what_to_change"] = [dict(x) for x in change]
             d["error"] = err
         return d
 

@@ -147,7 +147,8 @@ def test_verification_failure_exits_1_with_every_candidate_recorded(run_cli, tmp
     d = json.loads(r.stdout)
     assert d["status"] == "verification_failed" and d["exit_code"] == 1
     assert len(d["error"]["reasons"]) == 3          # three re-sized candidates, all short
-    assert all("delivered_energy" in x for x in d["error"]["reasons"])
+    assert all("delivered_energy" in x["reason"] for x in d["error"]["reasons"])
+    assert all(x["first_failure"]["name"] == "delivered_energy" for x in d["error"]["reasons"])
     assert [c["passed"] for c in d["verification"]["candidates"]] == [False] * 3
 
 

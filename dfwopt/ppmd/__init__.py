@@ -36,7 +36,8 @@ matter: the design point, or the envelope's corners and each candidate's worst p
 ``[ppmd.verification]`` disturbance set. The stage (``stage.run``, the contract of
 :mod:`dfwopt.core.stage`; :func:`run_ppmd_stage`) returns its record: the best verified
 candidate as ``design`` (None when none passed; it never raises on a failed verification),
-every candidate with its verdict, and the design's basin margins.
+every candidate with its verdict, the design's basin margins and how sure it is
+(``robustness``), or, when none passed, what to change (``remedy``).
 
 Layout (the same in every stage package):
 
@@ -49,7 +50,11 @@ Layout (the same in every stage package):
 ``verification``  the nonlinear simulation of the candidates
 ``result``        :class:`PPMDCandidate`, :class:`PPMDDesign`, :class:`PPMDResult` (data)
 ``stage``         ``run`` (the stage contract), :func:`run_ppmd_stage`
-``render``        the report's section (called by :mod:`dfwopt.report`)
+``robustness``    how sure an accepted design is: the tunings that pass, the nearest
+                  rejected one, the re-check on the FEM BHA over the structural damping
+``remedy``        a failed stage: what bound it and what to change, each suggestion
+                  confirmed by the stage's own searches
+``render``        the report's section and summary lines (called by :mod:`dfwopt.report`)
 ================  ========================================================================
 """
 from __future__ import annotations

@@ -54,7 +54,7 @@ from dfwopt.models.bits import PDCBit
 from dfwopt.verification.drilling import verdicts_of
 
 __all__ = ["LightestOutcome", "lightest_verified_ppmd", "EnvelopeOutcome",
-           "verified_tuning_over_envelope", "TRIAL_ATTRS"]
+           "verified_tuning_over_envelope", "TRIAL_ATTRS", "TUNING_STATUS"]
 
 #: Chebyshev degree of the linear filter (5x faster than the adaptive degree; on the 105 rpm
 #: grid its Newton-refined abscissas agree with the adaptive ones to 1e-14 1/s)
@@ -73,6 +73,10 @@ class LightestOutcome:
     n_simulated: int               #: simulator runs in all
     n_rounds: int                  #: simulator calls in all
     masses_probed_kg: tuple
+    #: the tuning grid at the found mass: ((natural frequency [rad/s], damping ratio), ...)
+    #: and each tuning's outcome (:data:`TUNING_STATUS`); empty when none was found
+    tunings: tuple = ()
+    status: tuple = ()
 
 
 def _grid(center_w, center_z, frequency_span, damping_span, n_frequency, n_damping,
@@ -120,6 +124,7 @@ class _MassRounds:
         self.n_alpha = 0                         # single-design linear evaluations so far
         self.n_sim = self.n_rounds = self.n_lin_total = 0
         self.probed: list[float] = []
+        self.records: dict[float, dict] = {}     # mass ratio -> its round record
 
     def abscissa(self, designs, N=FILTER_DEGREE) -> np.ndarray:
         """Linear abscissa [1/s] of ``designs`` at the point (one batched Chebyshev call)."""
@@ -150,6 +155,17 @@ class _MassRounds:
         ok = ((W >= self.w_bounds[0]) & (W <= self.w_bounds[1])
               & (Z >= self.z_bounds[0]) & (Z <= self.z_bounds[1]))
         return sorted(set(zip(W[ok], Z[ok])))
+
+    def grid_status(self, mu: float) -> tuple[tuple, tuple]:
+        """The tuning grid of a probed mass ratio and each tuning's outcome: ``"passed"`` (a
+        passer of its round record) or ``"rejected"`` (the linear filter, the screen or the
+        whole set turned it down; the record keeps the passers only)."""
+        grid = self.tuning_grid(mu)
+        rec = self.records.get(float(mu), {})
+        passed = {(round(w, 9), round(z, 9)) for w, z, _ in rec.get("passers", [])}
+        status = tuple("passed" if (round(float(w), 9), round(float(z), 9)) in passed
+                       else "rejected" for w, z in grid)
+        return tuple((float(w), float(z)) for w, z in grid), status
 
     def evaluate(self, mus) -> list[dict]:
         """Linear filter, screen, verify at these mass ratios: a record per mass (module
@@ -225,6 +241,7 @@ class _MassRounds:
             for mu, r in zip(mus, recs):
                 self.optima.setdefault(mu, np.array(r["optimum"], float))
         self.probed.extend(m * self.bha.mass for m in mus)
+        self.records.update((float(mu), r) for mu, r in zip(mus, recs))
         self.n_sim += sum(r["n_simulated"] for r in recs)
         self.n_rounds += recs[0]["n_simulator_calls"] if recs else 0
         self.n_lin_total += sum(r["n_linear"] for r in recs)
@@ -298,8 +315,30 @@ def lightest_verified_ppmd(bha: BHA, bit: PDCBit, point: tuple[float, float],
             mu_fail = mus[-1]
     d, _, v = found[best_mu][0]
     a = float(s.abscissa([d], N=None)[0])
+    tunings, status = s.grid_status(best_mu)
     return LightestOutcome(d, a, v, (mu_fail * bha.mass, best_mu * bha.mass), s.n_lin_total,
-                           s.n_sim, s.n_rounds, tuple(s.probed))
+                           s.n_sim, s.n_rounds, tuple(s.probed), tunings, status)
+
+
+#: a searched tuning's outcome: failed the linear filter, the start-up screen or the whole set;
+#: passed the screen but was not verified (beyond ``max_verify``); passed the whole set.
+#: ``"rejected"``: turned down at one of the first three (:func:`lightest_verified_ppmd` keeps
+#: the passers only)
+TUNING_STATUS = ("linear", "screen", "verification", "unverified", "passed", "rejected")
+
+
+def _envelope_status(n: int, r0: dict, r1: dict | None) -> tuple:
+    """Each tuning's :data:`TUNING_STATUS` from the two steps' records."""
+    st = ["linear"] * n
+    for i in r0.get("kept", []):
+        st[i] = "screen"
+    for i in r0.get("screen_passed", []):
+        st[i] = "unverified"
+    for i in (r1 or {}).get("verified", []):
+        st[i] = "verification"
+    for i in (r1 or {}).get("passed", []):
+        st[i] = "passed"
+    return tuple(st)
 
 
 #: the user attributes of a probed mass's trial (:func:`lightest_verified_ppmd` with a study):
@@ -342,6 +381,10 @@ class EnvelopeOutcome:
     n_linear: int
     n_simulated: int
     n_passed: int                  #: tunings that passed the whole set
+    #: every searched tuning ((natural frequency [rad/s], damping ratio), ...) and its outcome
+    #: (:data:`TUNING_STATUS`), in the order given
+    tunings: tuple = ()
+    status: tuple = ()
 
 
 def verified_tuning_over_envelope(bha: BHA, bit: PDCBit, mass_ratio: float,
@@ -414,14 +457,18 @@ def verified_tuning_over_envelope(bha: BHA, bit: PDCBit, mass_ratio: float,
         return r
 
     r0 = step(0, phase0)
+    tun = tuple(tunings)
     if not r0["kept"]:
-        return EnvelopeOutcome(None, math.nan, None, n_lin, 0, 0)
+        return EnvelopeOutcome(None, math.nan, None, n_lin, 0, 0, tun,
+                               _envelope_status(len(tun), r0, None))
     if not r0["screen_passed"]:
-        return EnvelopeOutcome(None, math.nan, None, n_lin, r0["n_simulated"], 0)
+        return EnvelopeOutcome(None, math.nan, None, n_lin, r0["n_simulated"], 0, tun,
+                               _envelope_status(len(tun), r0, None))
     r1 = step(1, lambda: phase1(r0))
     n_sim = r0["n_simulated"] + r1["n_simulated"]
+    status = _envelope_status(len(tun), r0, r1)
     if r1["best"] is None:
-        return EnvelopeOutcome(None, math.nan, None, n_lin, n_sim, 0)
+        return EnvelopeOutcome(None, math.nan, None, n_lin, n_sim, 0, tun, status)
     i = r1["best"]
     return EnvelopeOutcome(designs[i], float(r0["abscissa"][i]), _verdict_from(r1["verdict"]),
-                           n_lin, n_sim, len(r1["passed"]))
+                           n_lin, n_sim, len(r1["passed"]), tun, status)

@@ -8,7 +8,167 @@ from dfwopt.core.units import rad_s_to_rpm
 from dfwopt.verification.disturbances import describe_scenarios
 from .model import ratios
 
-__all__ = ["render_section"]
+__all__ = ["render_section", "summary_lines", "rests_on_text", "tunings_text", "model_text",
+           "bound_text", "change_text"]
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.3g} %"
+
+
+def _list_pct(zs) -> str:
+    return ", ".join(f"{100 * z:g}" for z in zs) + " %"
+
+
+def _distances(near: dict) -> str:
+    return (f"{_pct(near['stiffness_relative_distance_fraction'])}, "
+            f"{_pct(near['damping_relative_distance_fraction'])}")
+
+
+def model_text(vm: dict) -> str:
+    """The model and damping a verdict rests on, from ``robustness.verdict_model``."""
+    if vm.get("model") == "lumped":
+        return ("the lumped 2-DOF BHA (seed Table 5.1: no axial structural damping, C_T "
+                f"{vm['torsional_damping_n_m_s_per_rad']:g} N m s/rad)")
+    ref = vm.get("reference_frequency_hz")
+    at = f"at {ref:g} Hz" if ref is not None else "at the first flexible axial mode"
+    return (f"the {vm['model']} FEM with {_pct(vm['structural_damping_ratio'])} structural "
+            f"damping {at}")
+
+
+_REJECTED_BY = {"linear": "the linear margin", "screen": "the start-up screen",
+                "verification": "the disturbance set", "rejected": "the simulation"}
+
+
+def tunings_text(t: dict) -> str:
+    """How many of the searched tunings pass and how far the nearest rejected one is, from
+    ``robustness.tunings`` (a :class:`~dfwopt.ppmd.result.TuningSearch` record)."""
+    what = ("tunings of the simulation-in-the-loop search" if t["kind"] == "simulation_search"
+            else "verified candidates")
+    out = f"{t['n_passed']} of {t['n_searched']} {what} pass"
+    near = t.get("nearest_rejected")
+    if near is None:
+        return out + "; none of them was rejected" if t["n_passed"] == t["n_searched"] else \
+            out + "; the rejected ones are not located against the accepted design"
+    by = _REJECTED_BY.get(near["rejected_by"], near["rejected_by"])
+    return (out + f"; the nearest rejected one (by {by}) is "
+            f"{_pct(near['stiffness_relative_distance_fraction'])} from the accepted design "
+            f"in k and {_pct(near['damping_relative_distance_fraction'])} in c")
+
+
+def rests_on_text(rob: dict) -> str:
+    """What the pass rests on, from a ``ppmd.robustness`` record: the verdict's model and
+    damping and the FEM re-check, the sentence chosen by :func:`~dfwopt.ppmd.robustness.
+    rests_on`."""
+    from .robustness import fem_passes
+    head = f"the verdict is that of {model_text(rob['verdict_model'])}"
+    rows = rob.get("fem") or []
+    if not rows:
+        return head + "; no FEM re-check was asked for ([ppmd] robustness_damping = [])."
+    model = rows[0]["model"]
+    ok = [r["structural_damping_ratio"] for r in rows if fem_passes(r)]
+    bad = [r["structural_damping_ratio"] for r in rows if not fem_passes(r)]
+    why = rob.get("rests_on", "")
+    if why == "lumped_model":
+        text = (f"; the pass rests on the lumped model: on {model} the design fails at every "
+                f"structural damping checked ({_list_pct(bad)})")
+    elif why == "damping":
+        text = (f"; the pass depends on the damping: on {model} it passes at {_list_pct(ok)} "
+                f"and fails at {_list_pct(bad)} structural damping" if ok else
+                f"; the pass depends on the damping: on {model} it fails at every other "
+                f"structural damping checked ({_list_pct(bad)})")
+    else:
+        text = f"; on {model} it passes at every structural damping checked ({_list_pct(ok)})"
+        if why == "one_tuning":
+            text += ", but it is the only searched tuning that passes"
+    held = [r["structural_damping_ratio"] for r in rows if fem_passes(r)
+            and r["no_ppmd_linear_worst_abscissa_per_s"] <= r["linear_worst_abscissa_per_s"]]
+    if held:
+        text += (f"; at {_list_pct(held)} the bare BHA is linearly at least as stable (the "
+                 "structural damping, not the PPMD, holds the bit-bounce there)")
+    return head + text + "."
+
+
+def bound_text(b: dict) -> str:
+    """What bound a failed design, from the ``binding`` entry of ``what_to_change``."""
+    rows = b.get("failures") or []
+    parts = []
+    for r in rows[:2]:
+        parts.append(f"{r['scenario']} at {r['speed_rpm']:.4g} rpm, k_c "
+                     f"{r['formation_stiffness_n_per_m'] / 1e6:.4g} MN/m fails "
+                     f"{r['n_candidates_failing']} of {b['n_candidates']} candidates "
+                     f"({', '.join(r['metrics'])})")
+    more = len(rows) - 2
+    text = "; ".join(parts) + (f"; and {more} more point(s)" if more > 0 else "") \
+        if parts else "no failing check names a verification point"
+    sim = b.get("simulation_search")
+    if sim is not None:
+        steps = [f"{sim.get('n_' + k, 0)} {w}" for k, w in (
+            ("linear", "miss the linear margin"), ("screen", "fail the start-up screen"),
+            ("verification", "fail the disturbance set"), ("rejected", "are rejected"),
+            ("unverified", "are left unverified")) if sim.get("n_" + k)]
+        text += (f"; the simulation-in-the-loop search tried {sim['n_searched']} tunings: "
+                 + ", ".join(steps) + f", {sim['n_passed']} pass")
+    return text + "."
+
+
+def _suggestion_text(e: dict) -> str:
+    d = e.get("design") or {}
+    made = (f"a rerun with it passes ({d['mass_kg']:,.0f} kg, k {d['stiffness_n_per_m']:.3g} "
+            f"N/m, c {d['damping_n_s_per_m']:.3g} N s/m)" if d else "")
+    if e["kind"] == "formation_stiffness_range":
+        lo, hi = e["asked_formation_stiffness_range_n_per_m"]
+        if not e.get("found"):
+            return (f"no narrower formation-stiffness envelope of {lo / 1e6:g}-{hi / 1e6:g} "
+                    f"MN/m that mass ratio {e['mass_budget_ratio']:g} holds was found "
+                    f"({e.get('n_probes', 0)} probes)")
+        return (f"`{e['toml']}` (the widest envelope mass ratio {e['mass_budget_ratio']:g} "
+                f"holds, narrowed from the {e['narrowed_from']} end of {lo / 1e6:g}-"
+                f"{hi / 1e6:g} MN/m; {made})")
+    lo, hi = e["formation_stiffness_range_n_per_m"]
+    if not e.get("found"):
+        return (f"no mass ratio up to {e['max_mass_ratio']:g} holds {lo / 1e6:g}-{hi / 1e6:g} "
+                f"MN/m ({e.get('n_probes', 0)} probes)")
+    return (f"`{e['toml']}` ({e['mass_kg']:,.0f} kg, the lightest that holds {lo / 1e6:g}-"
+            f"{hi / 1e6:g} MN/m, up from {e['asked_mass_budget_ratio']:g}; {made})")
+
+
+def change_text(entries) -> str:
+    """What to change, from ``what_to_change`` (the suggestions, each confirmed by the stage's
+    searches, or why there is none)."""
+    sug = [e for e in entries if e["kind"] in ("formation_stiffness_range", "mass_budget_ratio")]
+    other = [e for e in entries if e["kind"] == "not_searched"]
+    if other:
+        return f"no suggestion searched: {other[0]['why']}."
+    if not sug:
+        return "no suggestion searched."
+    found = [e for e in sug if e.get("found")]
+    text = "; or ".join(_suggestion_text(e) for e in found) if found else ""
+    missed = [e for e in sug if not e.get("found")]
+    if missed:
+        text += ("; " if text else "") + "; ".join(_suggestion_text(e) for e in missed)
+    return ("in [ppmd], " if found else "") + text + "."
+
+
+def summary_lines(outcome) -> list[tuple[str, str]]:
+    """The PPMD stage's lines of the report's summary (:func:`dfwopt.report.stage_summary`):
+    what the verdict rests on (model, damping, the FEM re-check) and the tunings that pass
+    beside the nearest rejected one; for a failed stage, what bound it and what to change
+    (one line, in that order).
+    Each sentence is chosen by a condition on the record."""
+    res = result_of(outcome)
+    out = []
+    rob = getattr(res, "robustness", None) or {}
+    if res.best is not None and rob:
+        out.append(("rests on", rests_on_text(rob)))
+        out.append(("tunings", tunings_text(rob["tunings"]) + "."))
+    entries = getattr(res, "what_to_change", ()) or ()
+    if res.best is None and entries:
+        bind = next((e for e in entries if e["kind"] == "binding"), None)
+        change = change_text(entries)
+        out.append(("what to change", (f"what bound it: {bound_text(bind)} " if bind else "")
+                    + change[0].upper() + change[1:]))
+    return out
 
 
 def render_section(doc, outcome, out_dir) -> None:
@@ -62,6 +222,44 @@ def render_section(doc, outcome, out_dir) -> None:
              "simulation (their failing checks are listed under the verification of every "
              "candidate)." if rejected else "")
           + (" No candidate passed: the stage has no design." if res.best is None else ""))
+    sim = getattr(res, "simulation_search", None)
+    if sim is not None:
+        c = sim.counts()
+        doc.p(f"Simulation-in-the-loop search ({sim.study or 'in memory'}): "
+              f"{sim.n_searched} tunings, " + ", ".join(
+                  f"{c[f'n_{k}']} {w}" for k, w in (
+                      ("linear", "missed the linear margin"),
+                      ("screen", "failed the start-up screen"),
+                      ("verification", "failed the disturbance set"),
+                      ("rejected", "were rejected"),
+                      ("unverified", "passed the screen but were not verified"))
+                  if c.get(f"n_{k}")) + f"; {sim.n_passed} passed ({sim.n_simulated} "
+              "simulator runs).")
+    rob = getattr(res, "robustness", None) or {}
+    if rob.get("fem"):
+        doc.p(f"How sure: {rests_on_text(rob)} {tunings_text(rob['tunings'])}. FEM re-check "
+              f"of the accepted design (PPMD {rob['ppmd_depth_m']:.4g} m above the bit; linear "
+              "first, simulated only where the linear FEM model meets the margin; "
+              f"{rob['wall_time_s']:.1f} s):")
+        doc.table(["structural damping", "model", "worst linear abscissa [1/s]",
+                   "margin met", "bare BHA [1/s]", "tunings meeting the margin",
+                   "nearest rejected tuning (dk, dc)", "simulated verdict"],
+                  [[_pct(r["structural_damping_ratio"]), r["model"],
+                    r["linear_worst_abscissa_per_s"], r["linear_margin_met"],
+                    r["no_ppmd_linear_worst_abscissa_per_s"],
+                    f"{r['n_tunings_linear_passed']} of {r['n_tunings_checked']}",
+                    "-" if r["nearest_linear_rejected"] is None else
+                    _distances(r["nearest_linear_rejected"]),
+                    ("PASS" if r["simulated_passed"] else "FAIL: " + r["simulated_reason"])
+                    if r["simulated"] else r["simulated_reason"]] for r in rob["fem"]])
+    elif rob:
+        doc.p(f"How sure: {rests_on_text(rob)} {tunings_text(rob['tunings'])}.")
+    entries = getattr(res, "what_to_change", ()) or ()
+    if res.best is None and entries:
+        bind = next((e for e in entries if e["kind"] == "binding"), None)
+        if bind is not None:
+            doc.p(f"What bound the design: {bound_text(bind)}")
+        doc.p(f"What to change: {change_text(entries)}")
     bm = res.basin_margins
     if bm and "best" in bm:
         w, k = bm["point"]

@@ -15,7 +15,7 @@ from dfwopt.core.units import rad_s_to_rpm
 from dfwopt.core.verdict import Verdict
 from .model import ratios
 
-__all__ = ["PPMDCandidate", "PPMDDesign", "PPMDResult", "unique_labels"]
+__all__ = ["PPMDCandidate", "PPMDDesign", "PPMDResult", "TuningSearch", "unique_labels"]
 
 
 @dataclass(frozen=True)
@@ -62,6 +62,75 @@ class PPMDCandidate:
               "verified": bool(self.verdict is not None and self.verdict.passed)}
         if self.verdict is not None:
             d["verification"] = self.verdict.to_dict()
+            # the failing checks as constraint-table rows (dfwopt.core.verdict.Verdict.violations)
+            d["violations"] = self.verdict.violations()
+        return d
+
+
+@dataclass(frozen=True)
+class TuningSearch:
+    """The designs a search put to the simulation and what became of each: the tunings of the
+    simulation-in-the-loop search (:mod:`dfwopt.ppmd.lightest`) or the verified candidates.
+
+    ``designs``: ((mass [kg], k [N/m], c [N s/m]), ...); ``status``: each one's outcome
+    (:data:`dfwopt.ppmd.lightest.TUNING_STATUS`: ``"passed"``, or where it was turned down);
+    ``accepted``: the index of the accepted design among them (None: none accepted or it is
+    not one of them).
+    """
+
+    kind: str                                #: "simulation_search" or "candidates"
+    designs: tuple = ()
+    status: tuple = ()
+    accepted: int | None = None
+    study: str = ""                          #: the optuna study that holds it ("" : none)
+    n_simulated: int = 0                     #: simulator runs
+
+    @property
+    def n_searched(self) -> int:
+        return len(self.designs)
+
+    @property
+    def n_passed(self) -> int:
+        return sum(s == "passed" for s in self.status)
+
+    def counts(self) -> dict:
+        """How many designs ended at each outcome (``n_<status>``)."""
+        out: dict = {}
+        for s in self.status:
+            out[f"n_{s}"] = out.get(f"n_{s}", 0) + 1
+        return out
+
+    def distance(self, i: int, ref: tuple) -> tuple[float, float]:
+        """Relative distance of design ``i`` from ``ref`` = (mass, k, c): (|dk| / k, |dc| / c)."""
+        _, k, c = self.designs[i]
+        _, k0, c0 = ref
+        return abs(k - k0) / k0, abs(c - c0) / c0
+
+    def nearest_rejected(self, ref: tuple | None = None) -> dict | None:
+        """The rejected design nearest ``ref`` (default the accepted one) in relative (k, c)
+        distance (Euclidean in ``(dk / k, dc / c)``; same mass or not): its numbers, outcome
+        and distances; None when nothing was rejected or there is no reference."""
+        if ref is None:
+            if self.accepted is None:
+                return None
+            ref = self.designs[self.accepted]
+        rej = [i for i, s in enumerate(self.status) if s not in ("passed", "unverified")]
+        if not rej:
+            return None
+        i = min(rej, key=lambda j: math.hypot(*self.distance(j, ref)))
+        dk, dc = self.distance(i, ref)
+        m, k, c = self.designs[i]
+        return {"mass_kg": float(m), "stiffness_n_per_m": float(k),
+                "damping_n_s_per_m": float(c), "rejected_by": self.status[i],
+                "stiffness_relative_distance_fraction": float(dk),
+                "damping_relative_distance_fraction": float(dc)}
+
+    def to_dict(self) -> dict:
+        d = {"kind": self.kind, "n_searched": self.n_searched, "n_passed": self.n_passed,
+             **self.counts(), "n_simulated": int(self.n_simulated)}
+        if self.study:
+            d["study"] = self.study
+        d["nearest_rejected"] = self.nearest_rejected()
         return d
 
 
@@ -145,6 +214,15 @@ class PPMDResult:
     figures: Mapping[str, Path] = field(default_factory=dict, repr=False, compare=False)
     #: on a FEM ``[drilling] model``: the string's buckling at W_0 (:func:`fem_buckling`)
     buckling: Mapping = field(default_factory=dict, compare=False)
+    #: the simulation-in-the-loop search when it ran (its tunings and their outcomes)
+    simulation_search: TuningSearch | None = field(default=None, repr=False, compare=False)
+    #: what the accepted design's pass rests on (model, damping, the tunings that pass, the
+    #: nearest rejected one) and its FEM re-check over the structural damping
+    #: (:func:`dfwopt.ppmd.robustness.robustness_record`); {} when nothing passed
+    robustness: dict = field(default_factory=dict, compare=False)
+    #: a failed stage: what bound the design and what to change, each suggestion verified by
+    #: the stage's own searches (:func:`dfwopt.ppmd.remedy.what_to_change`)
+    what_to_change: tuple = field(default=(), compare=False)
 
     @property
     def design(self) -> PPMDDesign | None:
@@ -187,6 +265,12 @@ class PPMDResult:
             d["verification_scenarios"] = [
                 {"name": n, "required": sc.required, **sc.magnitudes()}
                 for n, sc in self.scenarios]
+        if self.simulation_search is not None:
+            d["simulation_search"] = self.simulation_search.to_dict()
+        if self.robustness:
+            d["robustness"] = self.robustness
+        if self.best is None:
+            d["what_to_change"] = [dict(x) for x in self.what_to_change]
         bm = self.basin_margins
         if bm:
             d |= bm.get("best", {})

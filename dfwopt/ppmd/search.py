@@ -26,19 +26,20 @@ from optuna.distributions import FloatDistribution
 from scipy.optimize import minimize, minimize_scalar
 
 from .. import search
-from dfwopt.models.lumped.params import BHA, PPMD
+from dfwopt.models.lumped.params import BHA, PPMD, ppmd_physical
 from dfwopt.models.drilling import Drilling
 from dfwopt.models.bits import PDCBit
 from dfwopt.core.units import rad_s_to_rpm
 from dfwopt.core.errors import InfeasibleError, Violation
 from dfwopt.core.schema import build, to_plain
 from .model import abscissa_table, envelope_points, no_ppmd_abscissa, ppmd_from_ratios, ratios
-from .result import PPMDCandidate
+from .result import PPMDCandidate, TuningSearch
 from .spec import PPMDSpec
 
 __all__ = ["study_name", "create_study", "search_ppmd", "run_worker", "min_mass_design",
            "create_simulation_study", "open_simulation_study",
-           "min_mass_by_simulation", "robust_by_simulation", "simulation_search_applies",
+           "min_mass_by_simulation", "robust_by_simulation", "robust_simulation_search",
+           "simulation_search_applies",
            "linear_objective", "candidate", "SearchOutcome", "MASS_LADDER",
            "DISTINCT_LOG", "DETUNE"]
 
@@ -78,7 +79,8 @@ def _points(spec: PPMDSpec, bit: PDCBit, quick: bool) -> np.ndarray:
 def _problem(spec: PPMDSpec, drilling: Drilling, seed: int, quick: bool) -> dict:
     """JSON-able definition of the objective (stored in the study; hashed for its name)."""
     s = to_plain(spec)
-    for k in ("n_trials", "n_verify", "thresholds", "verification"):  # not the objective
+    for k in ("n_trials", "n_verify", "thresholds", "verification",  # not the objective
+              "robustness_damping"):
         s.pop(k)
     return {"dfwopt": "ppmd/1", "spec": s, "drilling": to_plain(drilling), "seed": int(seed),
             "quick": bool(quick)}
@@ -133,6 +135,9 @@ class SearchOutcome:
     storage: str
     n_trials: int
     n_trials_run: int
+    #: min_mass: the simulation-in-the-loop search's tunings at the found mass (None: it did
+    #: not run or found nothing)
+    simulation: TuningSearch | None = None
 
 
 def candidate(spec: PPMDSpec, drilling: Drilling, points, design: PPMD | None,
@@ -274,7 +279,7 @@ def _sim_problem(spec: PPMDSpec, drilling: Drilling, objective: str, point, star
     its name): the section (with its disturbance set), the drilling section, the point(s), the
     start (the linear search's design) and the search's settings."""
     s = to_plain(spec)
-    for k in ("n_trials", "n_verify"):                   # effort, not the search
+    for k in ("n_trials", "n_verify", "robustness_damping"):   # not the search
         s.pop(k)
     return json.loads(json.dumps(
         {"dfwopt": "ppmd-sim/1", "objective": objective, "spec": s,
@@ -373,7 +378,26 @@ def min_mass_by_simulation(spec: PPMDSpec, drilling: Drilling, found: SearchOutc
     sim = candidate(spec, drilling, found.points, out.design,
                     f"simulation in the loop: lightest passing mass in ({lo:.0f}, {hi:.0f}] kg, "
                     f"{out.n_simulated} runs in {out.n_rounds} simulator calls")
-    return replace(found, candidates=(sim, lin))
+    return replace(found, candidates=(sim, lin),
+                   simulation=_tuning_search(drilling.bha, out.design.mass / drilling.bha.mass,
+                                             out.tunings, out.status, out.design,
+                                             "" if study is None else study.study_name,
+                                             out.n_simulated))
+
+
+def _tuning_search(bha: BHA, mass_ratio: float, tunings, status, accepted: PPMD | None,
+                   study: str, n_simulated: int) -> TuningSearch:
+    """The tunings ((natural frequency, damping ratio) at ``mass_ratio``) of a simulation-in-
+    the-loop search as a :class:`TuningSearch` of (mass, k, c), the accepted one located."""
+    designs = [tuple(float(x) for x in ppmd_physical(bha.mass, mass_ratio, w, z))
+               for w, z in tunings]
+    acc = None
+    if accepted is not None and designs:
+        ref = (accepted.mass, accepted.stiffness, accepted.damping)
+        acc = min(range(len(designs)), key=lambda i: max(
+            abs(designs[i][j] - ref[j]) / ref[j] for j in (1, 2)))
+    return TuningSearch("simulation_search", tuple(designs), tuple(status), acc, study,
+                        int(n_simulated))
 
 
 def _announce(name: str, storage: str) -> None:
@@ -410,9 +434,20 @@ def robust_by_simulation(spec: PPMDSpec, drilling: Drilling, found: SearchOutcom
     (:func:`dfwopt.ppmd.lightest.verified_tuning_over_envelope`). None: none passed.
     ``storage``: its two steps are kept as trials of an optuna study there (a re-run reads
     them; ``dfwopt worker`` can join it), as for :func:`min_mass_by_simulation`."""
+    return robust_simulation_search(spec, drilling, found, verification_points,
+                                    storage=storage, progress=progress)[0]
+
+
+def robust_simulation_search(spec: PPMDSpec, drilling: Drilling, found: SearchOutcome,
+                             verification_points, *, storage: str | None = None,
+                             progress: bool = False
+                             ) -> tuple[PPMDCandidate | None, TuningSearch | None]:
+    """:func:`robust_by_simulation` with its record: ``(candidate or None, the tunings it
+    searched and what became of each)``; the record is None when the search does not apply
+    (not robust, torsional, no PPMD)."""
     best = found.candidates[0]
     if spec.kind != "robust" or spec.torsional or best.ppmd is None:
-        return None
+        return None, None
     r = ratios(drilling.bha, best.ppmd)
     start = {"mass_ratio": float(spec.mass_budget_ratio),
              "tuning": [float(r["natural_frequency_rad_per_s"]), float(r["damping_ratio"])]}
@@ -426,11 +461,14 @@ def robust_by_simulation(spec: PPMDSpec, drilling: Drilling, found: SearchOutcom
         if progress:
             _announce(study.study_name, storage)
     out, n = _robust_envelope(spec, drilling, points, vpoints, start, study)
+    rec = _tuning_search(drilling.bha, spec.mass_budget_ratio, out.tunings, out.status,
+                         out.design, "" if study is None else study.study_name,
+                         out.n_simulated)
     if out.design is None:
-        return None
+        return None, rec
     return candidate(spec, drilling, found.points, out.design,
                      f"simulation in the loop: {out.n_passed} of {n} tunings passed, "
-                     f"{out.n_simulated} runs")
+                     f"{out.n_simulated} runs"), rec
 
 
 def _batch(spec: PPMDSpec) -> int:

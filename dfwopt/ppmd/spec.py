@@ -56,6 +56,10 @@ class PPMDSpec:
                                          "time and disturbance set of the nonlinear "
                                          "verification (dfwopt.verification.disturbances)")
     thresholds: Any = opt(None, doc="renamed: [ppmd.verification] (same keys)")
+    robustness_damping: tuple[float, ...] = q(
+        "1", [0.01, 0.02, 0.05], lt=1.0,
+        doc="structural damping ratios of the accepted PPMD's re-check on the FEM BHA "
+            "(result ppmd.robustness; [] skips it)")
 
     def _check(self):
         if self.thresholds is not None:
@@ -66,6 +70,10 @@ class PPMDSpec:
             lo, hi = getattr(self, key)
             if not lo < hi:
                 yield key, f"bounds must satisfy low < high, got [{lo:g}, {hi:g}]"
+        z = list(self.robustness_damping)
+        if any(b <= a for a, b in zip(z, z[1:])):
+            yield "robustness_damping", (f"must increase strictly, got "
+                                         f"[{', '.join(f'{x:g}' for x in z)}]")
         if self.torsional and not self.linearise_delay:
             yield "torsional", ("a torsional absorber needs linearise_delay = true: otherwise "
                                 "torsion does not act on the depth of cut and is not designed")

@@ -10,15 +10,20 @@ Order (docs/theory/ppmd.md):
 3. the best ``n_verify`` candidates verified at the verification points under the disturbance
    set; robust: when none passes, the budget mass's tuning searched against the simulation and
    verified the same way;
-4. the first passing candidate is the design: its basin margins, and the start-up time
-   histories with and without it (the report's figure, drawn here).
+4. the first passing candidate is the design: its basin margins, the start-up time
+   histories with and without it (the report's figure, drawn here) and how sure it is
+   (:func:`dfwopt.ppmd.robustness.robustness_record`: the searched tunings that pass, the
+   nearest rejected one, the FEM re-check over ``robustness_damping``);
+5. no passing candidate: what bound the design and what to change
+   (:func:`dfwopt.ppmd.remedy.what_to_change`, each suggestion confirmed by steps 1-3,
+   :func:`search_and_verify`, rerun with it).
 
 A stage with no passing candidate returns its record with ``design`` None and every verdict:
 it never raises on a failed verification.
 """
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .. import search
@@ -27,13 +32,16 @@ from dfwopt.models.lumped.params import PPMD
 from dfwopt.models.drilling import Drilling
 from .result import fem_buckling
 from .model import ppmd_from_ratios
-from .result import PPMDResult, unique_labels
-from .search import (SearchOutcome, candidate, min_mass_by_simulation, robust_by_simulation,
+from .remedy import what_to_change
+from .result import PPMDCandidate, PPMDResult, TuningSearch, unique_labels
+from .robustness import robustness_record
+from .search import (SearchOutcome, candidate, min_mass_by_simulation, robust_simulation_search,
                      search_ppmd, simulation_search_applies)
 from .spec import PPMDSpec
 from .verification import verification_points, verify_at_design_point, verify_ppmd_candidates
 
-__all__ = ["run", "run_ppmd_stage", "startup_histories", "basin_margin_record"]
+__all__ = ["run", "run_ppmd_stage", "search_and_verify", "Verified", "startup_histories",
+           "basin_margin_record"]
 
 #: simulated time of the report's start-up histories [s]
 HISTORY_T_END = 20.0
@@ -82,27 +90,21 @@ def run_ppmd_stage(spec: PPMDSpec, drilling: Drilling, *, out_dir: Path,
         The search found no design meeting the margin.
     """
     url = storage if storage is not None else search.sqlite_url(Path(out_dir) / "ppmd.db")
-    found = search_ppmd(spec, drilling, storage=url, seed=seed, quick=quick, progress=progress)
-    found = _lightest_passing(spec, drilling, found, url, progress)
-    cands = unique_labels(found.candidates[:spec.n_verify])
-    vpoints = verification_points(spec, cands, found.points)
-    cands = verify_ppmd_candidates(spec, drilling, cands, vpoints)
-    universal = _universal(spec, drilling, found, cands)
-    if not any(c.verdict.passed for c in cands):     # robust: no linear candidate rides the
-        extra = robust_by_simulation(spec, drilling, found, vpoints,    # set out: search the
-                                     storage=url, progress=progress)    # tuning by simulation
-        if extra is not None:
-            *_, extra = unique_labels([*cands, extra])
-            cands = _named(unique_labels(
-                cands + verify_ppmd_candidates(spec, drilling, [extra], vpoints)))
+    v = search_and_verify(spec, drilling, url, seed=seed, quick=quick, progress=progress)
+    found, cands, vpoints, universal, sim = v.found, v.candidates, v.points, v.universal, v.sim
     best = next((c for c in cands if c.verdict.passed), None)
     study = {"name": found.study_name, "storage": found.storage, "n_trials": found.n_trials,
              "n_trials_this_run": found.n_trials_run, "seed": seed,
              "sampler": "NSGAIISampler" if spec.kind == "pareto" else "TPESampler"}
-    hist, where, why, basin = None, None, "", {}
+    hist, where, why, basin, robust, remedy = None, None, "", {}, {}, ()
     if best is not None:
         hist, where, why = startup_histories(drilling, best.ppmd, vpoints)
         basin = basin_margin_record(spec, drilling, best, universal, where)
+        robust = robustness_record(spec, drilling, best, cands, sim, vpoints,
+                                   progress=progress)
+    else:
+        remedy = what_to_change(spec, drilling, v, url, seed=seed, quick=quick,
+                                progress=progress)
     res = PPMDResult(kind=spec.kind, margin=spec.margin, bha=drilling.bha, best=best,
                      candidates=tuple(cands), front=found.front,
                      points=tuple(map(tuple, found.points.tolist())),
@@ -112,8 +114,52 @@ def run_ppmd_stage(spec: PPMDSpec, drilling: Drilling, *, out_dir: Path,
                      buckling=fem_buckling(drilling, best.ppmd if best else None),
                      histories=hist, history_point=where, history_error=why,
                      basin_margins=basin,
-                     scenarios=tuple(spec.verification.scenario_items()))
+                     scenarios=tuple(spec.verification.scenario_items()),
+                     simulation_search=sim, robustness=robust, what_to_change=remedy)
     return replace(res, **draw_figures(res, Path(out_dir)))
+
+
+@dataclass(frozen=True)
+class Verified:
+    """What :func:`search_and_verify` found: the linear search's outcome, the verified
+    candidates (in the stage's order), the verification points, the seed's universal tuning
+    and the simulation-in-the-loop search's record (None: it did not run)."""
+
+    found: SearchOutcome
+    candidates: list
+    points: list
+    universal: PPMDCandidate | None
+    sim: TuningSearch | None
+
+    @property
+    def passed(self) -> bool:
+        return any(c.verdict.passed for c in self.candidates)
+
+
+def search_and_verify(spec: PPMDSpec, drilling: Drilling, url: str, *, seed: int = 0,
+                      quick: bool = False, progress: bool = False) -> Verified:
+    """Steps 1-3 of the module docstring: the linear search (stored in ``url``), min_mass's
+    search with the simulation in the loop, the verification of the best ``n_verify``
+    candidates, and, when none passes, robust's search of the tuning against the simulation
+    (its candidate verified the same way). The stage runs exactly this, so a problem with the
+    same ``[ppmd]`` section, ``[drilling]`` section and seed gets the same verdicts (the
+    suggestions of :mod:`dfwopt.ppmd.remedy` are checked by it)."""
+    found = search_ppmd(spec, drilling, storage=url, seed=seed, quick=quick, progress=progress)
+    found = _lightest_passing(spec, drilling, found, url, progress)
+    cands = unique_labels(found.candidates[:spec.n_verify])
+    vpoints = verification_points(spec, cands, found.points)
+    cands = verify_ppmd_candidates(spec, drilling, cands, vpoints)
+    universal = _universal(spec, drilling, found, cands)
+    sim = found.simulation
+    if not any(c.verdict.passed for c in cands):     # robust: no linear candidate rides the
+        extra, rec = robust_simulation_search(       # set out: search the tuning by simulation
+            spec, drilling, found, vpoints, storage=url, progress=progress)
+        sim = rec if rec is not None else sim
+        if extra is not None:
+            *_, extra = unique_labels([*cands, extra])
+            cands = _named(unique_labels(
+                cands + verify_ppmd_candidates(spec, drilling, [extra], vpoints)))
+    return Verified(found, cands, vpoints, universal, sim)
 
 
 def _named(cands):
