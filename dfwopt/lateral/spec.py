@@ -101,9 +101,9 @@ class LateralSpec:
                                               "1X resonances of the spans are sharp: 2 rpm steps)")
     orbit_target: float = q("1", 0.6, doc="linear forced orbit / clearance a candidate must "
                                           "stay under (the margin for the nonlinear effects)")
-    min_buckling_margin: float = q("1", 1.0, doc="critical WOB / W_0 a design's BHA must "
-                                   "reach (below 1 it is buckled at W_0: no linear forced orbit "
-                                   "exists)")
+    min_buckling_margin: float = q("1", 1.0, ge=0.0, doc="critical WOB / W_0 a design's BHA "
+                                   "must reach (below 1 it is buckled at W_0: no linear forced "
+                                   "orbit exists; 0: no requirement)")
     # verification
     n_verify_speeds: int = opt(3, ge=1, doc="speeds over speed_range simulated per candidate "
                                             "(plus the seed speed and its linear worst speed)")
