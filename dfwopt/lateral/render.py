@@ -97,6 +97,7 @@ def render_section(doc, outcome, out_dir) -> None:
     if "orbits" in res.figures:
         embed_figure(doc, res.figures["orbits"], out_dir, orbit_caption(res))
 
+
 def _kn(w) -> str:
     return "no finite WOB" if w is None else f"{w / 1e3:,.0f} kN"
 
@@ -127,8 +128,8 @@ def _buckling_paragraph(doc, res) -> None:
     if bare is not None and b["design"] == "chosen" and res.chosen.design.ppmds:
         rb = b["without_ppmds_margin_ratio"]
         text += (f" Without its PPMDs the BHA would buckle at {_kn(bare)} ({rb:.2f} times W_0"
-                 + ("; buckled at W_0" if rb <= 1 else "") + "): a PPMD's weight is carried "
-                 "by the BHA below it, so the collar above carries that much less compression.")
+                 + ("; buckled at W_0" if rb <= 1 else "") + "): a PPMD's weight rests on the "
+                 "string below it, so the collar above it carries that much less compression.")
     if not b["geometric_stiffness_in_model"]:
         text += (" The models leave the geometric stiffness out ([lateral.bha.axial_load] "
                  "geometric_stiffness = false): their lateral stiffness is the unloaded BHA's.")
