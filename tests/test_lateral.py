@@ -159,6 +159,19 @@ def test_buckling_of_the_problem_bha(prob):
     (_, light), (_, heavy_c) = ev(params)
     assert light[BUCKLING_CONSTRAINT] > 0 > heavy_c[BUCKLING_CONSTRAINT]
     assert heavy_c[BUCKLING_CONSTRAINT] == pytest.approx(1 - b1.margin_ratio, rel=1e-9)
+    # the sampled masses start where the margin can be met: the near-bit PPMD needs 3.3 t
+    # with the other at its heaviest (8 t), the one at the CG none beyond the bound
+    from dfwopt.lateral.search import mass_floors
+    from dfwopt.lateral.model import scaled_ppmd
+    floors = mass_floors(lat, lin)
+    assert floors[0] == lat.ppmd_mass[0] and 3.2e3 < floors[1] < 3.4e3
+
+    def margin(m):
+        p0, p1 = lat.ppmds
+        return lin.buckling(LateralDesign(1.0, (
+            scaled_ppmd(p0, 8000.0, p0.lateral_stiffness, p0.lateral_damping),
+            scaled_ppmd(p1, m, p1.lateral_stiffness, p1.lateral_damping)))).margin_ratio
+    assert margin(floors[1]) < 1.0 <= margin(1.001 * floors[1])
 
 
 def test_the_bha_load_comes_from_the_drilling_section(prob):

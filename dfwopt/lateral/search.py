@@ -2,8 +2,9 @@
 forced-orbit model, on the shared storage machinery of :mod:`dfwopt.search`.
 
 Design variables, each on a log scale within the ``[lateral]`` bounds: per PPMD location its
-mass ``mass_<i>``, lateral stiffness ``k_<i>`` and lateral damping ``c_<i>``; the damping of
-every stabiliser ``stabiliser_damping``. Objectives: the total PPMD mass [kg] and the stabiliser
+mass ``mass_<i>`` (above the lightest that can meet the buckling margin, :func:`mass_floors`),
+lateral stiffness ``k_<i>`` and lateral damping ``c_<i>``; the damping of every stabiliser
+``stabiliser_damping``. Objectives: the total PPMD mass [kg] and the stabiliser
 damping [N s/m], both minimised; constraints: the worst linear 1X orbit over the operating speeds
 and every node, as a share of the node's clearance, at most ``orbit_target``
 (:func:`~dfwopt.lateral.model.worst_orbit_ratio`), and the BHA's critical WOB at least
@@ -34,7 +35,7 @@ from .model import LateralDesign, LinearModel, operating_speeds, scaled_ppmd
 from .spec import LateralSpec
 
 __all__ = ["study_name", "search_lateral", "run_worker", "design_of", "linear_objective",
-           "linear_model", "candidate",
+           "linear_model", "candidate", "mass_floors",
            "LateralCandidate", "SearchOutcome", "ORBIT_CONSTRAINT", "BUCKLING_CONSTRAINT"]
 
 ORBIT_CONSTRAINT = "orbit_ratio_minus_target"
@@ -88,10 +89,44 @@ class SearchOutcome:
     trials_per_s: float
 
 
-def _space(spec: LateralSpec) -> dict:
+def mass_floors(spec: LateralSpec, lin: LinearModel) -> list[float]:
+    """Per PPMD, the lower end [kg] of its sampled mass: the lightest mass with which the BHA
+    can still reach ``min_buckling_margin`` when every other PPMD is at its heaviest (bisection
+    on a log scale to 0.1 %, the infeasible end kept), else the ``ppmd_mass`` bound.
+
+    The critical WOB grows with every PPMD's weight (its geometric stiffness is positive
+    semi-definite: less compression above it), so a lighter mass is infeasible whatever the
+    others are: the floor prunes only infeasible designs. The lateral springs and dampers carry
+    no static load and do not enter."""
+    lo, hi = spec.ppmd_mass
+    if spec.min_buckling_margin <= 0 or not spec.ppmds:
+        return [lo] * len(spec.ppmds)
+
+    def margin(j, m):
+        ppmds = tuple(scaled_ppmd(p, m if i == j else hi, p.lateral_stiffness,
+                                  p.lateral_damping) for i, p in enumerate(spec.ppmds))
+        return lin.buckling(LateralDesign(1.0, ppmds)).margin_ratio
+
+    out = []
+    for j in range(len(spec.ppmds)):
+        if margin(j, lo) >= spec.min_buckling_margin or \
+                margin(j, hi) < spec.min_buckling_margin:
+            out.append(lo)
+            continue
+        a, b = math.log(lo), math.log(hi)               # a infeasible, b feasible
+        while b - a > 1e-3:
+            c = 0.5 * (a + b)
+            a, b = (a, c) if margin(j, math.exp(c)) >= spec.min_buckling_margin else (c, b)
+        out.append(math.exp(a))
+    return out
+
+
+def _space(spec: LateralSpec, lin: LinearModel | None = None) -> dict:
+    """The search space; with ``lin``, each PPMD's mass above its :func:`mass_floors`."""
     d = {"stabiliser_damping": FloatDistribution(*spec.stabiliser_damping, log=True)}
+    floors = mass_floors(spec, lin) if lin is not None else [spec.ppmd_mass[0]] * len(spec.ppmds)
     for i in range(len(spec.ppmds)):
-        d[f"mass_{i}"] = FloatDistribution(*spec.ppmd_mass, log=True)
+        d[f"mass_{i}"] = FloatDistribution(floors[i], spec.ppmd_mass[1], log=True)
         d[f"k_{i}"] = FloatDistribution(*spec.lateral_stiffness, log=True)
         d[f"c_{i}"] = FloatDistribution(*spec.lateral_damping, log=True)
     return d
@@ -199,7 +234,8 @@ def search_lateral(spec: LateralSpec, drilling: Drilling, *, storage: str, seed:
         study.sampler = search.nsga2_sampler(search.derived_seed(seed, search.n_done(study)))
         study.set_user_attr("dfwopt_target", target)
         t0 = time.perf_counter()
-        ran = search.run_trials(study, _space(spec), linear_objective(spec, drilling, speeds),
+        ran = search.run_trials(study, _space(spec, linear_model(spec, drilling)),
+                                linear_objective(spec, drilling, speeds),
                                 target=target, batch=_BATCH, progress=progress,
                                 desc="lateral search")
         rate = ran / max(time.perf_counter() - t0, 1e-9)
@@ -265,7 +301,8 @@ def run_worker(study: str, storage: str, n_trials: int | None = None, *,
             prob["seed"], search.n_done(s), os.getpid()))
         speeds = _objective_speeds(spec, prob["quick"])
         target = None if n_trials is not None else int(s.user_attrs.get("dfwopt_target", 0))
-        return search.run_trials(s, _space(spec), linear_objective(spec, drilling, speeds),
+        return search.run_trials(s, _space(spec, linear_model(spec, drilling)),
+                                 linear_objective(spec, drilling, speeds),
                                  n_trials=n_trials, target=target, batch=_BATCH,
                                  progress=progress, desc=f"worker {study}")
 
