@@ -448,9 +448,18 @@ def _model(bha, bit, speed_rad_s, formation_stiffness, ppmd, shock_absorber, uns
     pm_m, pm_k, pm_c = pm[:3]
     par = np.zeros((P, K.NPAR))
     w_fast = np.sqrt(kc / (bha.mass + m_extra))
+    filled = {}  # runs of equal arguments share one fill (a batch is often many of one case)
     for p in range(P):
-        w_fast[p] = max(w_fast[p], _fill_parameters(
-            par[p], bha, bit, kc[p], w_d[p], m_extra[p], surface, ppmds[p], shocks[p], lat, p))
+        key = (kc[p], w_d[p], m_extra[p], id(ppmds[p]), id(shocks[p]))
+        q = filled.get(key)
+        if q is not None:
+            par[p] = par[q]
+            w_fast[p] = w_fast[q]
+        else:
+            w_fast[p] = max(w_fast[p], _fill_parameters(
+                par[p], bha, bit, kc[p], w_d[p], m_extra[p], surface, ppmds[p], shocks[p],
+                lat, p))
+            filled[key] = p
         if M:
             w_fast[p] = max(w_fast[p], float(np.max(np.sqrt(pm_k[p] / pm_m[p]))),
                             0.25 * float(np.max(pm_c[p] / pm_m[p])))
