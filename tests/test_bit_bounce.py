@@ -110,3 +110,74 @@ def test_sweep_up_from_a_bounce_keeps_bouncing_above_the_onset_and_down_from_ste
     assert np.all(up.off_bottom_fraction > 0) and np.all(up.amplitude_m_per_s > 0.015)
     assert np.all(down.amplitude_m_per_s < 1e-4)      # above the onset: steady stays steady
     assert up.last_bouncing_rpm() == 144.0 and math.isnan(down.last_bouncing_rpm())
+
+
+@pytest.mark.slow
+def test_bare_bha_is_subcritical_and_the_computed_end_of_bouncing_meets_the_sweep_within_1_rpm():
+    r = bb.bistability(BHA0, PDCBit(), KC, small_points=40, large_points=60)
+    assert r.criticality == "subcritical"
+    assert abs(r.hopf.speed_rpm - 132.48) < 0.05
+    # unstable cycles above the onset: the bit first leaves the bottom on them well above it
+    assert r.grazing_rpm > r.hopf.speed_rpm + 10
+    # the stable bounce branch ends far above the onset (the bistable band), and the
+    # brute-force sweep up from a bounce stops bouncing within one 1-rpm step of it
+    assert r.bistable_band_rpm is not None and r.fold_speed_rpm > r.hopf.speed_rpm + 20
+    last = r.up.last_bouncing_rpm()
+    assert abs(r.fold_speed_rpm - last) <= 1.0
+    # sweeping down from steady drilling: steady everywhere above the onset (below it the
+    # growth from a 0.1 mm/s kick is slow and may not show within the 8 s dwells)
+    d = r.down
+    assert np.all(d.off_bottom_fraction[d.speeds_rpm > r.hopf.speed_rpm] == 0)
+    assert r.up.speeds_rpm[0] < r.hopf.speed_rpm and r.up.off_bottom_fraction[0] > 0
+    # the small branch: unstable above the onset, the first orbits near the Hopf period
+    assert any((not o.stable) and o.p > r.hopf.speed_rpm + 5 for o in r.small.branch.orbits)
+
+
+def test_first_loss_reads_the_first_run_of_stable_orbits():
+    class O:
+        def __init__(self, p, stable):
+            self.p, self.stable = p, stable
+
+    class E:
+        def __init__(self, kind, index, p, confirmed=True):
+            self.kind, self.index, self.p, self.confirmed = kind, index, p, confirmed
+
+    def branch(orbs, events):
+        return bb.BounceBranch(flow=None, branch=bf.Branch(orbits=tuple(orbs),
+                                                            events=tuple(events),
+                                                            stop_reason="test"),
+                               origin="simulation", wall_s=0.0)
+
+    b = branch([O(1, True), O(2, True), O(3, False), O(2.5, True)],
+               [E("torus", 1, 2.4, False), E("fold", 1, 2.6)])
+    assert b.first_loss() == (2.6, "fold")
+    assert branch([O(1, False)], []).first_loss()[1] == "unstable"
+    assert branch([O(1, True), O(2, True)], []).first_loss() == (2.0, "budget")
+    assert branch([O(1, True), O(2, False)], []).first_loss() == (1.0, "unlocated")
+
+
+def test_the_unstable_cycle_above_the_onset_is_the_basin_boundary_scale(flow, hopf):
+    from dfwopt.verification.basin import basin_margins
+    br = bb.bounce_branch(flow, hopf, (120.0, 160.0), max_points=40)
+    c = bb.boundary_cycle(br, hopf.speed_rpm + 5.0)
+    assert c is not None and not c.orbit.stable
+    # the cycle grazes the rock (its depth-of-cut swing is about the steady depth)
+    assert 0.9 < c.depth_fraction < 1.3
+    m = basin_margins(BHA0, flow.bit.__class__().with_stiffness(KC), [None],
+                      (rpm_to_rad_s(c.speed_rpm), KC))
+    # the cycle lies on the boundary: the bisected kick is of its size (here 3.3 vs 4.4 mm/s)
+    ratio = c.velocity_amplitude_m_per_s / float(m.velocity_m_per_s[0])
+    assert 0.5 < ratio < 1.0
+
+
+@pytest.mark.slow
+def test_lightest_globally_stable_ppmd_at_105_rpm_lies_above_the_linear_answer():
+    from dfwopt.models.lumped.params import PPMD
+    g = bb.lightest_globally_stable_mass(
+        BHA0, PDCBit(), PPMD(mass=13050.0, stiffness=4.21e7, damping=3.44e5), speed_rpm=105.0,
+        formation_stiffness_n_per_m=KC, mass_range_kg=(4000.0, 30000.0))
+    # the Hopf point in the mass: steady drilling at 105 rpm is linearly stable above it
+    assert 12000 < g.hopf_mass_kg < 16000
+    # bouncing persists well above it (a stable bounce cycle beside stable steady drilling)
+    assert g.sweep_last_bouncing_kg > g.hopf_mass_kg + 3000
+    assert abs(g.mass_kg - g.sweep_last_bouncing_kg) < 1500

@@ -75,8 +75,10 @@ from dfwopt.sim import lumped
 from dfwopt.sim._core import H_PHI, H_V, H_W, H_X, RunState
 from dfwopt.sim import _lumped_kernels as K
 
-__all__ = ["PARAMETERS", "BitBounceFlow", "HopfPoint", "hopf_points", "BranchPoint",
-           "BounceBranch", "bounce_branch", "Bistability", "bistability", "continue_in"]
+__all__ = ["PARAMETERS", "BitBounceFlow", "HopfPoint", "hopf_points",
+           "BounceBranch", "bounce_branch", "Bistability", "bistability", "continue_in",
+           "Sweep", "sweep", "GlobalMass", "lightest_globally_stable_mass", "BoundaryCycle",
+           "boundary_cycle", "LABELS"]
 
 #: Scalars a branch can be continued in: the top-drive speed [rev/min], the formation
 #: stiffness [N/m], the static load W_0 [N], the PPMD's mass [kg] (its natural frequency and
@@ -125,7 +127,12 @@ class BitBounceFlow:
         The reference period [s] (the Hopf period 2 pi/omega): the history step is
         ``period_s / steps``.
     steps : int, optional
-        RK4 steps per period (default: the step nearest 2 ms, seed's simulation step).
+        RK4 steps per period (default: the step nearest 1 ms; the bounce's end moves by about
+        2 rpm between 2 and 1 ms, and by under 1 rpm from 1 to 0.5 ms:
+        docs/theory/bifurcation.md).
+    history_step_s : float
+        History samples every whole number of steps nearest this [s] (cubic Hermite between
+        them: at 4 ms and a 0.1 s period, about 1e-5 of the amplitude).
     history_s : float, optional
         History length [s] (default 2.5 blade delays 2 pi/(n w_d) at the reference speed).
     surface : str
@@ -145,7 +152,7 @@ class BitBounceFlow:
                  formation_stiffness_n_per_m: float, ppmd: PPMD | None = None,
                  parameter: str = "speed_rpm", period_s: float, steps: int | None = None,
                  history_s: float | None = None, surface: str = "trajectory",
-                 contact_band: float | None = 0.05, history_stride: int = 2):
+                 contact_band: float | None = 0.05, history_step_s: float = 4e-3):
         if not isinstance(bit, PDCBit):
             raise ValueError(f"bit: the bit-bounce orbits are those of a PDC bit, got "
                              f"{type(bit).__name__}")
@@ -172,11 +179,11 @@ class BitBounceFlow:
         self.n_blades = int(bit.n_blades)
         self.pitch = 2.0 * math.pi / self.n_blades
         w_ref = rpm_to_rad_s(self.speed_rpm)
-        self.steps = int(steps) if steps else max(16, int(round(self.period_s / 2e-3)))
+        self.steps = int(steps) if steps else max(16, int(round(self.period_s / 1e-3)))
         self.h = self.period_s / self.steps
-        if not (isinstance(history_stride, (int, np.integer)) and history_stride >= 1):
-            raise ValueError(f"history_stride: an integer >= 1, got {history_stride!r}")
-        self.dh = int(history_stride) * self.h
+        if not (history_step_s > 0 and math.isfinite(history_step_s)):
+            raise ValueError(f"history_step_s: a positive time [s], got {history_step_s!r}")
+        self.dh = max(1, int(round(history_step_s / self.h))) * self.h
         if history_s is None:
             history_s = 2.5 * self.pitch / w_ref
         self.m = int(math.ceil(history_s / self.dh))
@@ -335,8 +342,10 @@ class BitBounceFlow:
         rx = np.hstack([vb[:, None], X[:, self._hist["hv"]]])
         lp = np.hstack([np.zeros((B, 1)), X[:, self._hist["hp"]]])
         rp = np.hstack([np.maximum(wb, 0.0)[:, None], X[:, self._hist["hw"]]])
-        # ring sample i (column L-1-i) at time -(i + 1) dt
-        tau = (np.arange(L)[None, :] + 1.0) * dt[:, None]            # (B, L), > 0
+        # ring sample i (column L-1-i) at time -(i + 1) dt; those older than the history
+        # (never read while it spans a blade pitch) continue it at its oldest rate
+        n_in = min(L, int(math.ceil(self.history_s / float(dt.min()))) + 2)
+        tau = (np.arange(n_in)[None, :] + 1.0) * dt[:, None]          # (B, n_in), > 0
         sj = tau / h
         j0 = np.minimum(np.floor(sj).astype(int), m - 1)
         f = sj - j0                                                   # > 1 beyond the last node
@@ -355,13 +364,20 @@ class BitBounceFlow:
         ring = np.empty((B, 4, L))
         hx, hv = interp(lx, rx)
         hp, hw = interp(lp, rp)
+        if n_in < L:
+            old = (np.arange(n_in, L)[None, :] + 1.0) * dt[:, None] - tau[:, -1:]
+            hx = np.hstack([hx, hx[:, -1:] - hv[:, -1:] * old])
+            hp = np.hstack([hp, hp[:, -1:] - np.maximum(hw[:, -1:], 0.0) * old])
+            hv = np.hstack([hv, np.repeat(hv[:, -1:], L - n_in, 1)])
+            hw = np.hstack([hw, np.repeat(hw[:, -1:], L - n_in, 1)])
         ring[:, H_X, ::-1] = hx
         ring[:, H_V, ::-1] = hv
         ring[:, H_PHI, ::-1] = hp + phi0[:, None]
         ring[:, H_W, ::-1] = np.maximum(hw, 0.0)
         state[:, K.S_PHI] = phi0
         return RunState(step=0, dt=dt.copy(), state=state, stuck=wb <= 0.0, ring=ring,
-                        newest=np.full(B, L - 1, np.int64), pointer=np.zeros(B, np.int64),
+                        newest=np.full(B, L - 1, np.int64),
+                        pointer=np.full(B, L - n_in, np.int64),
                         drive_angle_rad=np.zeros(B), ramp_s=np.zeros(B))
 
     def state_of(self, run: RunState) -> np.ndarray:
@@ -438,24 +454,29 @@ class BitBounceFlow:
         B = U.shape[0]
         out = np.full((B, self.N), np.nan)
         X = U * self.scale
-        ok = np.all(np.isfinite(X), axis=1) & (T > 0) & np.isfinite(T)
+        ok = np.all(np.isfinite(X), axis=1) & np.isfinite(T) & (T > 0)
         # a blade meets the surface one pitch back: the history must span a pitch
         ok &= -X[:, self._hist["hp"]][:, -1] >= self.pitch
         c = self.case(p)
         ok &= (c.speed > 0) & (c.kc > 0)
         if not ok.any():
             return out
-        idx = np.flatnonzero(ok)
-        X, T = X[idx], T[idx]
-        ppmd = [c.ppmd[i] for i in idx] if self.has_ppmd else None
-        NS = K.NS0
-        start = self._start(X, T / self.steps, c, NS)
-        res, end = lumped.simulate_from_state(
-            c.bha, self.bit, c.speed[idx], start, n_steps=self.steps,
-            formation_stiffness=c.kc[idx], ppmd=ppmd, surface=self.surface, record=False)
-        Y = self._read(end, c.speed[idx] * T) / self.scale
-        Y[res.diverged] = np.nan
-        out[idx] = Y
+        # a time within a factor 2 of the reference period runs in `steps` steps of its own
+        # size (the map smooth in T); others (the phases an orbit is sampled at) in whole
+        # steps nearest the reference step, one simulator call per count
+        n = np.where((T > 0.5 * self.period_s) & (T < 2.0 * self.period_s), self.steps,
+                     np.maximum(1, np.rint(T / self.h))).astype(int)
+        for nk in np.unique(n[ok]):
+            idx = np.flatnonzero(ok & (n == nk))
+            Xi, Ti = X[idx], T[idx]
+            ppmd = [c.ppmd[i] for i in idx] if self.has_ppmd else None
+            start = self._start(Xi, Ti / nk, c, K.NS0)
+            res, end = lumped.simulate_from_state(
+                c.bha, self.bit, c.speed[idx], start, n_steps=int(nk),
+                formation_stiffness=c.kc[idx], ppmd=ppmd, surface=self.surface, record=False)
+            Y = self._read(end, c.speed[idx] * Ti) / self.scale
+            Y[res.diverged] = np.nan
+            out[idx] = Y
         return out
 
     # ------------------------------------------------------------------------ one orbit
@@ -639,6 +660,27 @@ class BounceBranch:
             out.append(_row(e.orbit, a, LABELS.get(e.kind, e.kind)))
         return out
 
+    def first_loss(self) -> tuple[float, str]:
+        """Where the branch's first run of stable orbits (from its start) loses stability, and
+        how: ``(parameter, kind)`` with kind ``"fold"`` (a real multiplier through +1 at a
+        turning point), ``"torus"``, ``"period_doubling"`` or ``"branch_point"`` (the located
+        event between the last stable orbit and the next), ``"unlocated"`` (the parameter of
+        the last stable orbit), or ``(nan, "unstable")`` / ``(p_end, "budget")`` when the
+        branch starts unstable / stays stable to its end."""
+        orbs = self.branch.orbits
+        if not orbs or not orbs[0].stable:
+            return math.nan, "unstable"
+        i = 0
+        while i + 1 < len(orbs) and orbs[i + 1].stable:
+            i += 1
+        if i + 1 == len(orbs):
+            return float(orbs[-1].p), "budget"
+        ev = [e for e in self.branch.events if e.index == i and e.kind != "tag_change"]
+        ev.sort(key=lambda e: (e.kind != "fold" or not e.confirmed, e.kind != "fold"))
+        if ev:
+            return float(ev[0].p), ev[0].kind
+        return float(orbs[i].p), "unlocated"
+
     def fold_located(self, reach: float = 2.0) -> bool:
         """Whether a confirmed fold ends the stable orbits (see :meth:`stable_end`)."""
         ps = [o.p for o in self.branch.orbits if o.stable]
@@ -742,10 +784,13 @@ def continue_in(bha: BHA, bit: PDCBit, *, speed_rpm: float, formation_stiffness_
                 ppmd: PPMD | None = None, parameter: str = "speed_rpm",
                 p_range: Sequence[float], direction: int = 1, kick_m_per_s: float = 0.02,
                 settle_s: float = 20.0, max_points: int = 60, state: RunState | None = None,
-                **flow_kw) -> BounceBranch:
+                dt_sim: float = 1e-3, **flow_kw) -> BounceBranch:
     """The bounce cycle a kick of ``kick_m_per_s`` leaves at the point (a simulation of
     ``settle_s``; or a simulation continued for ``settle_s`` from ``state``, a simulator state
     at that speed), converged by shooting and continued in ``parameter`` over ``p_range``.
+    The kicked simulation runs in steps of ``dt_sim`` [s], near the flow's (1 ms): a cycle
+    simulated at 2 ms can lie outside Newton's reach of the flow's cycle when the bit is off
+    bottom half the time.
 
     Raises ``RuntimeError`` when the kicked simulation returns to steady drilling (no bounce
     cycle to start from) or its cycle does not converge (not period-1)."""
@@ -754,7 +799,7 @@ def continue_in(bha: BHA, bit: PDCBit, *, speed_rpm: float, formation_stiffness_
               window_s=min(5.0, settle_s / 2))
     if state is None:
         r, st = lumped.simulate(bha, bit, w, t_end=settle_s, perturbation_m_per_s=kick_m_per_s,
-                                return_state=True, **kw)
+                                return_state=True, dt=dt_sim, **kw)
     else:
         r, st = lumped.simulate_from_state(bha, bit, w, state, t_end=settle_s, **kw)
     if not r.metrics.off_bottom_fraction[0] > 0:
@@ -801,8 +846,6 @@ class Sweep:
     start : str
         ``"bounce"`` (a kicked cycle at the first speed) or ``"steady"`` (steady drilling with
         a small kick).
-    kept_rpm : float
-        The speed of the state :func:`sweep` returned (nan: the end).
     """
 
     speeds_rpm: np.ndarray
@@ -810,7 +853,6 @@ class Sweep:
     off_bottom_fraction: np.ndarray
     direction: str
     start: str
-    kept_rpm: float = math.nan
 
     def last_bouncing_rpm(self) -> float:
         """The last speed of the sweep at which the bit still bounces (nan if none)."""
@@ -827,13 +869,13 @@ class Sweep:
 def sweep(bha: BHA, bit: PDCBit, formation_stiffness_n_per_m: float, speeds_rpm, *,
           ppmd: PPMD | None = None, start: str = "bounce", kick_m_per_s: float = 0.02,
           dwell_s: float = 8.0, window_s: float = 3.0, until_steady: bool = False,
-          keep_back_rpm: float = 0.0) -> tuple[Sweep, RunState]:
+          keep: int = 1, dt: float | None = None) -> tuple[Sweep, list]:
     """Sweep the top-drive speed through ``speeds_rpm`` in order, by simulation (the
     brute-force bifurcation diagram: sweeping up from a bounce cycle and down from steady
     drilling draws the hysteresis loop). ``until_steady`` ends the sweep at the first speed
-    where the bit stays on bottom. Returns the sweep and the simulator state at the end of
-    the last speed at which the bit bounced, or of the bouncing speed ``keep_back_rpm`` before
-    it (else the state at the end)."""
+    where the bit stays on bottom; ``dt`` the simulator's step [s] (default its own). Returns
+    the sweep and ``[(speed [rpm], simulator state), ...]`` at the end of the last ``keep``
+    speeds at which the bit bounced, the last one first (empty when it never bounced)."""
     speeds = np.asarray(speeds_rpm, float)
     if speeds.ndim != 1 or speeds.size < 2:
         raise ValueError("speeds_rpm: at least two speeds")
@@ -843,10 +885,11 @@ def sweep(bha: BHA, bit: PDCBit, formation_stiffness_n_per_m: float, speeds_rpm,
     kw = dict(formation_stiffness=[formation_stiffness_n_per_m], ppmd=ppmd, record=False,
               window_s=window_s)
     w = rpm_to_rad_s(speeds)
+    first = dict(dt=dt) if dt else {}
     amp = np.empty(speeds.size)
     off = np.empty(speeds.size)
     r, st = lumped.simulate(bha, bit, w[:1], t_end=dwell_s, perturbation_m_per_s=kick,
-                            return_state=True, **kw)
+                            return_state=True, **first, **kw)
     amp[0] = r.metrics.axial_velocity_amplitude_mm_per_s[0] * 1e-3
     off[0] = r.metrics.off_bottom_fraction[0]
     kept = [(speeds[0], st)] if off[0] > 0 else []
@@ -858,17 +901,12 @@ def sweep(bha: BHA, bit: PDCBit, formation_stiffness_n_per_m: float, speeds_rpm,
         amp[i] = r.metrics.axial_velocity_amplitude_mm_per_s[0] * 1e-3
         off[i] = r.metrics.off_bottom_fraction[0]
         if off[i] > 0:
-            kept.append((speeds[i], st))
+            kept = kept[-(keep - 1):] + [(speeds[i], st)] if keep > 1 else [(speeds[i], st)]
         elif until_steady and off[i - 1] > 0:
             n = i + 1
             break
     direction = "up" if speeds[-1] > speeds[0] else "down"
-    if not kept:
-        return Sweep(speeds[:n], amp[:n], off[:n], direction, start), st
-    last = kept[-1][0]
-    back = [k for k in kept if abs(last - k[0]) >= keep_back_rpm - 1e-9]
-    keep = (back[-1] if back else kept[0])
-    return Sweep(speeds[:n], amp[:n], off[:n], direction, start, keep[0]), keep[1]
+    return Sweep(speeds[:n], amp[:n], off[:n], direction, start), kept[::-1][:keep]
 
 
 # ============================================================================ the band
@@ -887,8 +925,8 @@ class Bistability:
         grazing point (or ended) below it, ``"undetermined"`` when it stopped at its orbit
         budget before either.
     fold_speed_rpm : float
-        The highest speed at which a stable bounce cycle was found (the fold of the large
-        branch continued from the sweep's last bouncing cycle); nan if none.
+        Where the large bounce branch (continued from the up-sweep's last bouncing cycle)
+        loses stability going up: its fold (or the event in ``loss``); nan if none.
     bistable_band_rpm : tuple of float or None
         (Hopf speed, fold speed) when the fold lies above the Hopf point.
     small, large : BounceBranch or None
@@ -903,6 +941,9 @@ class Bistability:
         Where the small branch's orbits first leave the bottom (nan if they do not).
     large_error : str
         Why there is no large branch ("" when there is).
+    loss : str
+        How the large branch's stable orbits end at ``fold_speed_rpm``
+        (:meth:`BounceBranch.first_loss`: ``"fold"``, ``"torus"``, ...).
     """
 
     formation_stiffness_n_per_m: float
@@ -917,11 +958,13 @@ class Bistability:
     smooth_a2: float
     grazing_rpm: float
     large_error: str = ""
+    loss: str = ""
 
 
 def bistability(bha: BHA, bit: PDCBit, formation_stiffness_n_per_m: float, *,
                 ppmd: PPMD | None = None, span_rpm: float = 80.0, sweep_step_rpm: float = 1.0,
-                small_points: int = 40, large_points: int = 60) -> Bistability:
+                small_points: int = 40, large_points: int = 60, dt_sim: float = 1e-3
+                ) -> Bistability:
     """The Hopf point, the branch of cycles it starts, the large bounce branch and its fold,
     and the brute-force sweeps, at one formation stiffness (module docstring)."""
     kc = float(formation_stiffness_n_per_m)
@@ -931,14 +974,17 @@ def bistability(bha: BHA, bit: PDCBit, formation_stiffness_n_per_m: float, *,
     h = hp[0]
     b = bit.with_stiffness(kc)
     lo, hi = h.speed_rpm - 0.5 * span_rpm, h.speed_rpm + span_rpm
-    # brute force: up from a bounce cycle just below the onset, down from steady drilling
-    up_speeds = np.arange(math.floor(h.speed_rpm) - 4.0, hi + 1e-9, sweep_step_rpm)
-    up, st_up = sweep(bha, b, kc, up_speeds, ppmd=ppmd, start="bounce", until_steady=True,
-                      keep_back_rpm=4.0)
+    # brute force: up from a bounce cycle below the onset, down from steady drilling
+    s0 = _bouncing_start(bha, b, kc, h.speed_rpm, ppmd, sweep_step_rpm, dt_sim)
+    up_speeds = np.arange(s0, hi + 1e-9, sweep_step_rpm)
+    up, kept = sweep(bha, b, kc, up_speeds, ppmd=ppmd, start="bounce", until_steady=True,
+                     keep=5, dt=dt_sim)
     top = up.last_bouncing_rpm()
     down_top = min(hi, (top if math.isfinite(top) else h.speed_rpm) + 3 * sweep_step_rpm)
-    down, _ = sweep(bha, b, kc, np.arange(down_top, up_speeds[0] - 1e-9, -sweep_step_rpm),
-                    ppmd=ppmd, start="steady")
+    down, _ = sweep(bha, b, kc, np.arange(down_top, max(up_speeds[0] - 3 * sweep_step_rpm,
+                                                      0.5 * up_speeds[0]) - 1e-9,
+                                          -sweep_step_rpm),
+                    ppmd=ppmd, start="steady", dt=dt_sim)
     # the small branch from the Hopf point
     flow = BitBounceFlow(bha, b, speed_rpm=h.speed_rpm, formation_stiffness_n_per_m=kc,
                          ppmd=ppmd, period_s=2 * math.pi / h.omega)
@@ -953,21 +999,187 @@ def bistability(bha: BHA, bit: PDCBit, formation_stiffness_n_per_m: float, *,
     above = [x for x in o if x.p > h.speed_rpm + 1e-3 and not x.stable]
     settled = math.isfinite(grazing) or not small.branch.stop_reason.startswith("max_points")
     crit = "subcritical" if above else ("supercritical" if settled else "undetermined")
-    # the large branch from the sweep's last bouncing cycle, continued up to its fold
-    top = up.last_bouncing_rpm()
+    # the large branch from the sweep's last bouncing cycles (the last first; a cycle that is
+    # not period-1 or does not converge gives way to the one a speed step before), continued
+    # up to where its stable orbits end
     large = None
-    large_error = "" if math.isfinite(top) else "the up-sweep never bounced"
-    fold = math.nan
-    if math.isfinite(top):
+    large_error = "" if kept else "the up-sweep never bounced"
+    fold, loss = math.nan, ""
+    for speed, st in kept:
         try:
-            large = continue_in(bha, b, speed_rpm=up.kept_rpm, formation_stiffness_n_per_m=kc,
-                                ppmd=ppmd, p_range=(lo, hi + span_rpm), state=st_up,
-                                settle_s=3.0, max_points=large_points)
-            fold = large.stable_end()
+            cand = continue_in(bha, b, speed_rpm=float(speed), formation_stiffness_n_per_m=kc,
+                               ppmd=ppmd, p_range=(lo, hi + span_rpm), state=st,
+                               settle_s=2.0, max_points=large_points)
         except RuntimeError as e:
-            large, large_error = None, str(e)
+            large_error = str(e)
+            continue
+        f, how = cand.first_loss()
+        if how == "unstable":   # the sweep's attractor there is not this period-1 cycle
+            large_error = (f"the period-1 cycle near the sweep's bounce at {speed:g} rpm is "
+                           f"unstable (the simulated bounce is of another kind there)")
+            large = large or cand
+            continue
+        large, fold, loss, large_error = cand, f, how, ""
+        break
     band = (h.speed_rpm, fold) if math.isfinite(fold) and fold > h.speed_rpm else None
     return Bistability(formation_stiffness_n_per_m=kc, hopf=h, criticality=crit,
                        fold_speed_rpm=fold, bistable_band_rpm=band, small=small, large=large,
                        up=up, down=down, smooth_a2=a2, grazing_rpm=grazing,
-                       large_error=large_error)
+                       large_error=large_error, loss=loss)
+
+
+def _bouncing_start(bha, bit, kc, hopf_rpm, ppmd, step, dt) -> float:
+    """The highest speed below the onset (in ``step`` rpm down to 30 below it) at which a
+    kicked steady start is bouncing after 8 s (below the onset the stability lobes alternate:
+    not every slower speed is unstable); the onset itself if none is."""
+    speeds = np.arange(math.floor(hopf_rpm), hopf_rpm - 30.0, -step)
+    speeds = speeds[speeds > 0]
+    r = lumped.simulate(bha, bit, rpm_to_rad_s(speeds), formation_stiffness=np.full(speeds.size, kc),
+                        ppmd=ppmd, t_end=8.0, perturbation_m_per_s=0.02, record=False,
+                        window_s=3.0, **(dict(dt=dt) if dt else {}))
+    b = np.flatnonzero(r.metrics.off_bottom_fraction > 0)
+    return float(speeds[b[0]]) if b.size else float(math.floor(hopf_rpm))
+
+
+# ============================================================================ global criterion
+@dataclass(frozen=True, eq=False)
+class GlobalMass:
+    """The lightest PPMD (its natural frequency and damping ratio held) with which no stable
+    bounce cycle exists at one speed and formation stiffness: the mass where the bounce
+    branch, continued in the PPMD's mass from a cycle of a lighter PPMD, loses stability.
+
+    Attributes
+    ----------
+    mass_kg : float
+        The lightest globally stable mass (nan if the branch kept a stable cycle over the whole
+        mass range: ``loss`` is then ``"budget"``).
+    loss : str
+        How the stable cycles end (:meth:`BounceBranch.first_loss`).
+    start_mass_kg : float
+        The PPMD mass of the simulated bounce cycle the branch starts from.
+    branch : BounceBranch
+    hopf_mass_kg : float
+        The mass above which steady drilling is linearly stable at the point (the Hopf point
+        in the mass; nan if outside the range searched).
+    sweep_last_bouncing_kg : float
+        The brute-force sweep's last mass at which the bit still bounced.
+    """
+
+    mass_kg: float
+    loss: str
+    start_mass_kg: float
+    branch: BounceBranch | None
+    hopf_mass_kg: float
+    sweep_last_bouncing_kg: float = math.nan
+
+
+def lightest_globally_stable_mass(bha: BHA, bit: PDCBit, template: PPMD, *, speed_rpm: float,
+                                  formation_stiffness_n_per_m: float,
+                                  mass_range_kg: Sequence[float], mass_step_kg: float = 250.0,
+                                  dwell_s: float = 6.0, max_points: int = 40,
+                                  dt_sim: float = 1e-3) -> GlobalMass:
+    """The lightest PPMD of ``template``'s natural frequency and damping ratio at which no
+    stable bounce cycle coexists with steady drilling at the point (module docstring).
+
+    Brute force first: a bounce cycle at the lightest mass of ``mass_range_kg``, the PPMD's
+    mass then raised in ``mass_step_kg`` steps, each simulation continuing from the state the
+    last one ended in, until the bit stays on bottom. Then shooting: the cycle at the last
+    bouncing mass continued up in the mass to where its stable orbits end (the answer; the
+    sweep brackets it within one step). Raises ``RuntimeError`` when the lightest mass does not
+    bounce."""
+    m_lo, m_hi = map(float, mass_range_kg)
+    if not 0 < m_lo < m_hi:
+        raise ValueError(f"mass_range_kg: expected 0 < low < high, got {mass_range_kg}")
+    wn = math.sqrt(template.stiffness / template.mass)
+    zeta = template.damping / (2.0 * math.sqrt(template.stiffness * template.mass))
+
+    def tuned(mk):
+        return replace(template, mass=float(mk), stiffness=float(mk * wn * wn),
+                       damping=float(2 * zeta * wn * mk))
+
+    kc = float(formation_stiffness_n_per_m)
+    b = bit.with_stiffness(kc)
+    w = rpm_to_rad_s(np.array([float(speed_rpm)]))
+    kw = dict(formation_stiffness=[kc], record=False, window_s=min(3.0, dwell_s / 2))
+    masses = np.arange(m_lo, m_hi + 1e-9, mass_step_kg)
+    r, st = lumped.simulate(bha, b, w, ppmd=tuned(masses[0]), t_end=dwell_s,
+                            perturbation_m_per_s=0.02, return_state=True, dt=dt_sim, **kw)
+    if not r.metrics.off_bottom_fraction[0] > 0:
+        raise RuntimeError(f"no bounce cycle at {speed_rpm:g} rpm with {masses[0]:g} kg")
+    kept = [(masses[0], st)]
+    last = masses[0]
+    for mk in masses[1:]:
+        r, st = lumped.simulate_from_state(bha, b, w, st, t_end=dwell_s, ppmd=tuned(mk), **kw)
+        if not r.metrics.off_bottom_fraction[0] > 0:
+            break
+        last = mk
+        kept = kept[-4:] + [(mk, st)]
+    br, loss, m = None, "unstable", math.nan
+    for mk, st in kept[::-1]:
+        try:
+            br = continue_in(bha, b, speed_rpm=float(speed_rpm), formation_stiffness_n_per_m=kc,
+                             ppmd=tuned(mk), parameter="ppmd_mass_kg",
+                             p_range=(m_lo, m_hi), state=st, settle_s=2.0,
+                             max_points=max_points)
+        except RuntimeError:
+            continue
+        ps = [o.p for o in br.branch.orbits if o.stable]
+        if ps:
+            m = br.stable_end()
+            loss = "fold" if br.fold_located() else "unlocated"
+        break
+
+    def alpha(mk):
+        return _linear(bha, b, float(w[0]), tuned(mk)).spectral_abscissa()
+
+    a_lo, a_hi = alpha(m_lo), alpha(m_hi)
+    m_h = brentq(alpha, m_lo, m_hi, xtol=1e-3) if a_lo > 0 > a_hi else math.nan
+    return GlobalMass(mass_kg=float(m), loss=loss, start_mass_kg=float(masses[0]), branch=br,
+                      hopf_mass_kg=float(m_h), sweep_last_bouncing_kg=float(last))
+
+
+# ============================================================================ basin boundary
+@dataclass(frozen=True, eq=False)
+class BoundaryCycle:
+    """The unstable cycle of a branch at one speed, read as the basin boundary of steady
+    drilling: its amplitudes along the two directions the basin bisection probes.
+
+    Attributes
+    ----------
+    speed_rpm : float
+    velocity_amplitude_m_per_s : float
+        Half peak-to-peak of the collar's axial velocity on the cycle.
+    depth_fraction : float
+        Half peak-to-peak of the depth of cut on the cycle over its steady value.
+    orbit : dfwopt.analysis.bifurcation.PeriodicOrbit
+    """
+
+    speed_rpm: float
+    velocity_amplitude_m_per_s: float
+    depth_fraction: float
+    orbit: bf.PeriodicOrbit
+
+
+def boundary_cycle(branch: BounceBranch, speed_rpm: float) -> BoundaryCycle | None:
+    """The branch's unstable orbit at ``speed_rpm``: the nearest orbit of the first unstable
+    run that brackets the speed, refined by shooting at the speed (None when the run does not
+    reach it)."""
+    orbs = branch.branch.orbits
+    for i in range(len(orbs) - 1):
+        a, b = orbs[i], orbs[i + 1]
+        if a.stable or b.stable or not (min(a.p, b.p) <= speed_rpm <= max(a.p, b.p)):
+            continue
+        near = a if abs(a.p - speed_rpm) <= abs(b.p - speed_rpm) else b
+        fl = branch.flow
+        o = bf.periodic_orbit(fl, near.u, near.T, float(speed_rpm), tol=1e-7,
+                              component=fl.index["v"], n_samples=0)
+        if not o.converged:
+            return None
+        r = fl.trajectory(o.u, o.T, float(speed_rpm))
+        v, d = r.axial_velocity[0], r.depth_of_cut[0]
+        ss = lumped.steady_state(fl.bha, fl.bit, rpm_to_rad_s(float(speed_rpm)), fl.k_c)
+        return BoundaryCycle(speed_rpm=float(speed_rpm),
+                             velocity_amplitude_m_per_s=float(0.5 * np.ptp(v)),
+                             depth_fraction=float(0.5 * np.ptp(d) / ss["depth_of_cut_m"]),
+                             orbit=o)
+    return None
