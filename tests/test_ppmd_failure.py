@@ -355,3 +355,31 @@ def test_a_rerun_with_a_suggested_value_passes(users_case, which, tmp_path):
     res = ppmd.run_ppmd_stage(q.ppmd, q.drilling, out_dir=tmp_path, progress=False)
     assert res.best is not None and res.best.verdict.passed
     assert res.best.ppmd.mass == pytest.approx(entry["design"]["mass_kg"], rel=1e-9)
+
+
+# ---- ppmd.bifurcation: the sentence and the global verdict, from constructed records -------
+def _bif(band, last=None, hopf=105.9, lo=104.0, hi=140.0, bare_band=None):
+    from dfwopt.ppmd.bifurcation import _global
+    d = {"formation_stiffness_n_per_m": 120e6, "hopf_speed_rpm": hopf,
+         "criticality": "subcritical", "bistable_band_rpm": band,
+         "sweep_last_bouncing_rpm": last, "envelope_speed_range_rpm": [lo, hi],
+         "bare": {"bistable_band_rpm": bare_band}}
+    d["globally_stable"] = _global(d, lo, hi)
+    return d
+
+
+def test_bifurcation_record_global_verdict_and_sentence():
+    from dfwopt.ppmd.render import bifurcation_text
+    inside = _bif([105.9, 155.0], bare_band=[132.5, 169.6])
+    assert inside["globally_stable"] is False
+    t = bifurcation_text(inside)
+    assert "from 105.9 to 155.0 rpm" in t and "inside the envelope's 104-140 rpm" in t
+    assert "without the PPMD the band is 132.5-169.6 rpm" in t
+    below = _bif([90.0, 101.0])
+    assert below["globally_stable"] is True
+    assert "stable for every disturbance" in bifurcation_text(below)
+    # no computed band: the sweep decides; nothing found above the onset: the onset decides
+    assert _bif(None, last=150.0)["globally_stable"] is False
+    assert _bif(None, last=None, hopf=90.0)["globally_stable"] is True
+    assert _bif(None, last=None, hopf=110.0)["globally_stable"] is None
+    assert "no bounce cycle was found" in bifurcation_text(_bif(None, hopf=110.0))

@@ -9,6 +9,7 @@ from dfwopt.verification.disturbances import describe_scenarios
 from .model import ratios
 
 __all__ = ["render_section", "summary_lines", "rests_on_text", "tunings_text", "model_text",
+           "bifurcation_text",
            "bound_text", "change_text"]
 
 
@@ -150,6 +151,35 @@ def change_text(entries) -> str:
     return ("in [ppmd], " if found else "") + text + "."
 
 
+def bifurcation_text(b: dict) -> str:
+    """One sentence on ``ppmd.bifurcation``: whether a stable bounce cycle coexists with
+    steady drilling at the envelope's speeds (the global criterion), chosen by the record."""
+    k = f"{b['formation_stiffness_n_per_m'] / 1e6:.1f} MN/m"
+    lo, hi = b["envelope_speed_range_rpm"]
+    band = b.get("bistable_band_rpm")
+    head = (f"at {k} (the worst point's) the Hopf point of steady drilling is at "
+            f"{b['hopf_speed_rpm']:.1f} rpm ({b['criticality']})")
+    if band:
+        txt = (f"{head}; a stable bounce cycle coexists with steady drilling from {band[0]:.1f} "
+               f"to {band[1]:.1f} rpm")
+    elif b.get("sweep_last_bouncing_rpm") is not None:
+        txt = (f"{head}; a simulated bounce persists up to {b['sweep_last_bouncing_rpm']:.0f} "
+               f"rpm (no stable period-1 bounce branch computed)")
+    else:
+        txt = f"{head}; no bounce cycle was found above it"
+    g = b.get("globally_stable")
+    if g is True:
+        txt += f", below the envelope's {lo:.0f}-{hi:.0f} rpm: stable for every disturbance"
+    elif g is False:
+        txt += (f", inside the envelope's {lo:.0f}-{hi:.0f} rpm: a large enough disturbance "
+                f"there leaves the bit bouncing (the pass is linear and local)")
+    bare = b.get("bare") or {}
+    if bare.get("bistable_band_rpm"):
+        bb_ = bare["bistable_band_rpm"]
+        txt += f"; without the PPMD the band is {bb_[0]:.1f}-{bb_[1]:.1f} rpm"
+    return txt[0].upper() + txt[1:] + " (lumped model)."
+
+
 def summary_lines(outcome) -> list[tuple[str, str]]:
     """The PPMD stage's lines of the report's summary (:func:`dfwopt.report.stage_summary`):
     what the verdict rests on (model, damping, the FEM re-check) and the tunings that pass
@@ -162,6 +192,9 @@ def summary_lines(outcome) -> list[tuple[str, str]]:
     if res.best is not None and rob:
         out.append(("rests on", rests_on_text(rob)))
         out.append(("tunings", tunings_text(rob["tunings"]) + "."))
+    bif = getattr(res, "bifurcation", None) or {}
+    if res.best is not None and bif and "error" not in bif:
+        out.append(("every disturbance", bifurcation_text(bif)))
     entries = getattr(res, "what_to_change", ()) or ()
     if res.best is None and entries:
         bind = next((e for e in entries if e["kind"] == "binding"), None)
@@ -254,6 +287,11 @@ def render_section(doc, outcome, out_dir) -> None:
                     if r["simulated"] else r["simulated_reason"]] for r in rob["fem"]])
     elif rob:
         doc.p(f"How sure: {rests_on_text(rob)} {tunings_text(rob['tunings'])}.")
+    bif = getattr(res, "bifurcation", None) or {}
+    if res.best is not None and bif:
+        doc.p("Stable for every disturbance? " + (
+            bifurcation_text(bif) + " Bifurcation analysis: docs/theory/bifurcation.md."
+            if "error" not in bif else f"The bifurcation analysis failed: {bif['error']}."))
     entries = getattr(res, "what_to_change", ()) or ()
     if res.best is None and entries:
         bind = next((e for e in entries if e["kind"] == "binding"), None)

@@ -223,6 +223,9 @@ class PPMDResult:
     #: a failed stage: what bound the design and what to change, each suggestion verified by
     #: the stage's own searches (:func:`dfwopt.ppmd.remedy.what_to_change`)
     what_to_change: tuple = field(default=(), compare=False)
+    #: the accepted design's bit-bounce bifurcations and the bare BHA's at the worst point's
+    #: k_c (:func:`dfwopt.ppmd.bifurcation.bifurcation_record`); {} when not run
+    bifurcation: dict = field(default_factory=dict, compare=False)
 
     @property
     def design(self) -> PPMDDesign | None:
@@ -269,6 +272,8 @@ class PPMDResult:
             d["simulation_search"] = self.simulation_search.to_dict()
         if self.robustness:
             d["robustness"] = self.robustness
+        if self.bifurcation:
+            d["bifurcation"] = self.bifurcation
         if self.best is None:
             d["what_to_change"] = [dict(x) for x in self.what_to_change]
         bm = self.basin_margins

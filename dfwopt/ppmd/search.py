@@ -80,7 +80,7 @@ def _problem(spec: PPMDSpec, drilling: Drilling, seed: int, quick: bool) -> dict
     """JSON-able definition of the objective (stored in the study; hashed for its name)."""
     s = to_plain(spec)
     for k in ("n_trials", "n_verify", "thresholds", "verification",  # not the objective
-              "robustness_damping"):
+              "robustness_damping", "bifurcation"):
         s.pop(k)
     return {"dfwopt": "ppmd/1", "spec": s, "drilling": to_plain(drilling), "seed": int(seed),
             "quick": bool(quick)}
@@ -98,6 +98,16 @@ def _sampler(spec: PPMDSpec, seed: int) -> optuna.samplers.BaseSampler:
 
 def _directions(spec: PPMDSpec) -> list[str]:
     return ["minimize", "minimize"] if spec.kind == "pareto" else ["minimize"]
+
+
+def _shown(spec: PPMDSpec):
+    """How the search's progress bar names its best value: the linear objective of the search
+    (the best trial's, before any verification), in the report's format."""
+    if spec.kind == "robust":
+        return ("best linear worst abscissa", "1/s", "+.3f")
+    if spec.kind == "min_mass":
+        return ("lightest mass ratio meeting the margin", "", ".4f")
+    return None
 
 
 def linear_objective(spec: PPMDSpec, drilling: Drilling, points: np.ndarray):
@@ -265,7 +275,7 @@ def search_ppmd(spec: PPMDSpec, drilling: Drilling, *, storage: str | None,
                   f"{search.worker_hint(name, storage)}", file=sys.stderr)
         ran = search.run_trials(study, _space(spec), linear_objective(spec, drilling, points),
                                 target=search.trial_target(spec.n_trials, quick, **_QUICK),
-                                batch=_batch(spec),
+                                batch=_batch(spec), shown=_shown(spec),
                                 progress=progress, desc=f"ppmd {spec.kind}")
         trials = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
     cands, front = _rank(spec, drilling, points, study, trials, require_margin)
@@ -279,7 +289,7 @@ def _sim_problem(spec: PPMDSpec, drilling: Drilling, objective: str, point, star
     its name): the section (with its disturbance set), the drilling section, the point(s), the
     start (the linear search's design) and the search's settings."""
     s = to_plain(spec)
-    for k in ("n_trials", "n_verify", "robustness_damping"):   # not the search
+    for k in ("n_trials", "n_verify", "robustness_damping", "bifurcation"):   # not the search
         s.pop(k)
     return json.loads(json.dumps(
         {"dfwopt": "ppmd-sim/1", "objective": objective, "spec": s,
@@ -678,7 +688,7 @@ def run_worker(study: str, storage: str, n_trials: int | None = None, *, seed: i
         target = None if n_trials is not None else int(s.user_attrs.get("dfwopt_target", 0))
         return search.run_trials(s, _space(spec), linear_objective(spec, drilling, points),
                                  n_trials=n_trials, target=target, batch=_batch(spec),
-                                 progress=progress,
+                                 progress=progress, shown=_shown(spec),
                                  desc=f"worker {study}")
 
 

@@ -60,6 +60,9 @@ class PPMDSpec:
         "1", [0.01, 0.02, 0.05], lt=1.0,
         doc="structural damping ratios of the accepted PPMD's re-check on the FEM BHA "
             "(result ppmd.robustness; [] skips it)")
+    bifurcation: bool = opt(True, doc="the bifurcation analysis of bit-bounce at the accepted "
+                            "design's worst point and for the bare BHA (result "
+                            "ppmd.bifurcation; docs/theory/bifurcation.md)")
 
     def _check(self):
         if self.thresholds is not None:

@@ -34,6 +34,7 @@ from .result import fem_buckling
 from .model import ppmd_from_ratios
 from .remedy import what_to_change
 from .result import PPMDCandidate, PPMDResult, TuningSearch, unique_labels
+from .bifurcation import bifurcation_record
 from .robustness import robustness_record
 from .search import (SearchOutcome, candidate, min_mass_by_simulation, robust_simulation_search,
                      search_ppmd, simulation_search_applies)
@@ -96,12 +97,13 @@ def run_ppmd_stage(spec: PPMDSpec, drilling: Drilling, *, out_dir: Path,
     study = {"name": found.study_name, "storage": found.storage, "n_trials": found.n_trials,
              "n_trials_this_run": found.n_trials_run, "seed": seed,
              "sampler": "NSGAIISampler" if spec.kind == "pareto" else "TPESampler"}
-    hist, where, why, basin, robust, remedy = None, None, "", {}, {}, ()
+    hist, where, why, basin, robust, remedy, bif = None, None, "", {}, {}, (), {}
     if best is not None:
         hist, where, why = startup_histories(drilling, best.ppmd, vpoints)
         basin = basin_margin_record(spec, drilling, best, universal, where)
         robust = robustness_record(spec, drilling, best, cands, sim, vpoints,
                                    progress=progress)
+        bif = bifurcation_record(spec, drilling, best, quick=quick, progress=progress)
     else:
         remedy = what_to_change(spec, drilling, v, url, seed=seed, quick=quick,
                                 progress=progress)
@@ -115,7 +117,8 @@ def run_ppmd_stage(spec: PPMDSpec, drilling: Drilling, *, out_dir: Path,
                      histories=hist, history_point=where, history_error=why,
                      basin_margins=basin,
                      scenarios=tuple(spec.verification.scenario_items()),
-                     simulation_search=sim, robustness=robust, what_to_change=remedy)
+                     simulation_search=sim, robustness=robust, what_to_change=remedy,
+                     bifurcation=bif)
     return replace(res, **draw_figures(res, Path(out_dir)))
 
 
