@@ -108,7 +108,11 @@ def compute(p: dict, quick: bool = False) -> BifurcationData:
                                                sweep_step_rpm=float(p["sweep_step_rpm"]),
                                                small_points=int(p["small_points"]),
                                                large_points=int(p["large_points"]))
-            ends.append(r.fold_speed_rpm if r.bistable_band_rpm else -np.inf)
+            last = r.up.last_bouncing_rpm()
+            # the computed end of the stable bounce branch; where none was computed, the
+            # brute-force sweep's last bouncing speed above the onset
+            ends.append(r.fold_speed_rpm if r.bistable_band_rpm else
+                        (last if math.isfinite(last) and last > r.hopf.speed_rpm else -np.inf))
         ratio = 0.0 if f is None else f.mass / bha.mass
         wn = 30.0 if f is None else math.sqrt(f.stiffness / f.mass)
         z = 0.3 if f is None else f.damping / (2 * f.mass * wn)
@@ -336,7 +340,8 @@ def render(data: BifurcationData, doc) -> None:
     if data.chart:
         doc.figure(Path("chart.png"), "Three regions: linearly unstable (the seed's axial "
                    "model, Fig 5.16), stable but bistable (below the end of the stable bounce "
-                   "branch), stable for every disturbance.")
+                   "branch, or of the brute-force sweep's bounce where no branch was "
+                   "computed), stable for every disturbance.")
     if data.basin:
         doc.h("The unstable cycle as the basin boundary")
         rows, near, far = [], [], 0
