@@ -302,3 +302,44 @@ def test_normal_form_refuses_an_equation_without_a_hopf_point():
     f = lambda x, xd, p: -p[:, None] * x - xd ** 3                     # noqa: E731
     with pytest.raises(ValueError, match="Hopf point"):
         bf.hopf_normal_form(f, np.zeros(1), 1.0, 1.0, 1.0)
+
+
+def _forced_oscillator_flow(zeta, Om, n=400):
+    """RK4 flow of x'' + 2 zeta x' + x = cos(Om t) from t = 0 (u = (x, x')), batched."""
+    def flow(U, T, p):
+        U = np.atleast_2d(np.array(U, float))
+        T = np.broadcast_to(np.asarray(T, float), (U.shape[0],))
+        h = T / n
+        x, v = U[:, 0].copy(), U[:, 1].copy()
+
+        def f(t, x, v):
+            return v, np.cos(Om * t) - 2 * zeta * v - x
+        t = np.zeros_like(h)
+        for _ in range(n):
+            k1 = f(t, x, v)
+            k2 = f(t + h / 2, x + h / 2 * k1[0], v + h / 2 * k1[1])
+            k3 = f(t + h / 2, x + h / 2 * k2[0], v + h / 2 * k2[1])
+            k4 = f(t + h, x + h * k3[0], v + h * k3[1])
+            x = x + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+            v = v + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+            t = t + h
+        return np.stack([x, v], axis=1)
+    return flow
+
+
+def test_forced_orbit_of_a_damped_oscillator_is_the_closed_form_response():
+    zeta, Om = 0.1, 1.7
+    T = 2 * math.pi / Om
+    o = bf.forced_orbit(_forced_oscillator_flow(zeta, Om), [0.0, 0.0], T, 0.0, tol=1e-10,
+                        n_samples=64)
+    assert o.converged and o.iterations <= 3          # linear: one Newton step, then exact
+    amp = 1.0 / math.hypot(1 - Om ** 2, 2 * zeta * Om)
+    assert 2 * abs(o.harmonics[1]) == pytest.approx(amp, rel=1e-6)   # the first harmonic
+    assert o.amplitude == pytest.approx(amp, rel=2e-3)               # 64 phases sampled
+    # no trivial multiplier: both are exp((-zeta +- i sqrt(1 - zeta^2)) T)
+    mu = np.exp((-zeta + 1j * math.sqrt(1 - zeta ** 2)) * T)
+    assert np.allclose(np.sort_complex(o.multipliers), np.sort_complex([mu, np.conj(mu)]),
+                       atol=1e-6)
+    br = bf.forced_branch(_forced_oscillator_flow(zeta, Om), o.u, [0.0, 1.0, 2.0],
+                          lambda p: T, tol=1e-10, n_samples=16)
+    assert len(br.orbits) == 3 and br.stop_reason == "p_values: done" and not br.events

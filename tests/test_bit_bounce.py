@@ -181,3 +181,56 @@ def test_lightest_globally_stable_ppmd_at_105_rpm_lies_above_the_linear_answer()
     # bouncing persists well above it (a stable bounce cycle beside stable steady drilling)
     assert g.sweep_last_bouncing_kg > g.hopf_mass_kg + 3000
     assert abs(g.mass_kg - g.sweep_last_bouncing_kg) < 1500
+
+
+@pytest.mark.slow
+def test_a_differently_discretised_shooting_finds_the_same_subcritical_cycle(hopf):
+    """The criticality's independent route: half the step and half the history spacing."""
+    out = []
+    for steps, hist in ((None, 4e-3), (2 * round(2 * math.pi / hopf.omega / 1e-3), 2e-3)):
+        fl = bb.BitBounceFlow(BHA0, PDCBit().with_stiffness(KC), speed_rpm=hopf.speed_rpm,
+                              formation_stiffness_n_per_m=KC,
+                              period_s=2 * math.pi / hopf.omega, steps=steps,
+                              history_step_s=hist)
+        br = bb.bounce_branch(fl, hopf, (120.0, 160.0), max_points=40)
+        out.append(bb.boundary_cycle(br, hopf.speed_rpm + 5.0))
+    a, b = out
+    assert a is not None and b is not None
+    assert not a.orbit.stable and not b.orbit.stable       # unstable above the onset: subcritical
+    assert a.velocity_amplitude_m_per_s == pytest.approx(b.velocity_amplitude_m_per_s, rel=0.03)
+    assert a.orbit.T == pytest.approx(b.orbit.T, rel=1e-3)
+
+
+def test_roller_cone_forced_orbits_are_the_closed_form_forced_response_with_and_without_ppmd():
+    from dfwopt.analysis.onset import roller_cone_forced_velocity
+    from dfwopt.models.bits import RollerConeBit
+    from dfwopt.models.lumped.params import PPMD
+    bit = RollerConeBit()
+    kc = bit.formation_stiffness
+    # away from the undamped collar's resonances with the forcing (sqrt(k_c / m) T = 2 pi k:
+    # 81, 108 rpm, ...), where its forced orbit is not isolated
+    sp = np.array([60.0, 70.0, 95.0])
+    for ratio in (0.0, 0.15):
+        f = PPMD.from_ratios(BHA0.mass, ratio, 30.0, 0.3) if ratio else None
+        br = bb.forced_response(BHA0, bit, kc, sp, ppmd=f)
+        assert len(br.branch.orbits) == 3 and br.origin == "forced"
+        lin = roller_cone_forced_velocity(BHA0.mass, bit, kc, sp, ratio, 0.0)
+        # in contact the law is linear but for the friction torque and the ROP: within 1 %
+        assert np.allclose(br.amplitude_m_per_s(), lin, rtol=0.01)
+        assert not any(o.tags["off_bottom"] for o in br.branch.orbits)
+        for o in br.branch.orbits:
+            assert o.T == pytest.approx(2 * math.pi / rpm_to_rad_s(o.p), rel=1e-12)
+            mu = abs(o.max_multiplier)
+            # undamped collar: neutral (on the circle); with the PPMD: asymptotically stable
+            assert (abs(mu - 1.0) < 1e-3) if f is None else (mu < 0.999)
+
+
+@pytest.mark.parametrize("parameter, p0", [("formation_stiffness_n_per_m", KC),
+                                           ("static_load_n", BHA0.static_load)])
+def test_bounce_cycles_continue_in_other_scalars_of_the_problem(parameter, p0):
+    br = bb.continue_in(BHA0, PDCBit(), speed_rpm=140.0, formation_stiffness_n_per_m=KC,
+                        parameter=parameter, p_range=(0.8 * p0, 1.2 * p0), max_points=4)
+    o = br.branch.orbits
+    assert len(o) == 4 and all(x.converged for x in o)
+    assert o[0].p == pytest.approx(p0) and max(abs(x.p - p0) for x in o) > 1e-3 * p0
+    assert br.flow.p_reference == pytest.approx(p0)

@@ -178,7 +178,8 @@ import numpy as np
 __all__ = ["Flow", "Phase", "section", "orthogonal", "PeriodicOrbit", "periodic_orbit",
            "sample_orbit", "floquet_multipliers", "Event", "Branch", "continue_branch",
            "eigenfunction_state", "HopfStart", "hopf_start", "HopfNormalForm",
-           "hopf_normal_form", "Criticality", "branch_criticality"]
+           "hopf_normal_form", "Criticality", "branch_criticality", "forced_orbit",
+           "forced_branch"]
 
 
 class Flow(Protocol):
@@ -585,6 +586,142 @@ def periodic_orbit(flow: Flow, u_guess, T_guess: float, p: float, *, phase: Phas
     rows = np.concatenate([phase.c, [0.0]])[None]
     s = _newton(flow, u, float(T_guess), float(p), False, rows, np.array([phase.d]), o)
     return _orbit(flow, s, o, n_samples, component)
+
+
+# ----------------------------------------------------------------------------- forced orbits
+
+def forced_orbit(flow: Flow, u_guess, T: float, p: float, *, phase: Phase | None = None,
+                 tol: float = 1e-9, max_iter: int = 20, fd_step: float = 1e-7, u_scale=1.0,
+                 unit_tol: float = 1e-6, n_samples: int = 64, component: int = 0,
+                 batched: bool = True) -> PeriodicOrbit:
+    """A periodic orbit of fixed period T: Newton on ``Phi(u, T, p) - u = 0``.
+
+    Two cases. A forced system (the period the forcing's, or a multiple): no phase condition,
+    and the multipliers are all N eigenvalues of the monodromy ``M = dPhi/du`` (``phase``
+    None). A system whose forcing it makes itself (a bit turning on a wavy surface: the
+    forcing is a state, and the period is fixed by a resonance condition): every point of the
+    orbit solves the equations, ``M`` has the trivial multiplier 1, and ``phase`` picks the
+    point; Gauss-Newton solves the N + 1 equations (least squares, exact at the orbit), the
+    flow direction ``dPhi/dT`` (one more run) deflates the trivial multiplier as in
+    :func:`floquet_multipliers`. The Jacobian is one batched flow call of N + 1 (N + 2) runs
+    per Newton step (forward differences as in :func:`periodic_orbit`). Other parameters as
+    :func:`periodic_orbit`.
+    """
+    u = _check_state(u_guess)
+    component = _check_component(component, u.size)
+    if not (np.isfinite(T) and T > 0):
+        raise ValueError(f"T: expected a positive period, got {T!r}")
+    o = _options(tol, max_iter, fd_step, u_scale, 1.0, 1e-300, unit_tol, 1e-8, batched)
+    N = u.size
+    if phase is not None and phase.c.shape != u.shape:
+        raise ValueError(f"phase: gradient of size {phase.c.size}, the state has {N}")
+    res, M, it = math.inf, None, 0
+    reason = ""
+    v = np.full(N, np.nan)
+    extra = 1 if phase is not None else 0
+    hT = fd_step * max(T, 1.0)
+    for it in range(max_iter + 1):
+        hu = fd_step * np.maximum(np.abs(u), o.u_scale)
+        U = np.repeat(u[None], N + 1 + extra, axis=0)
+        U[1:N + 1] += np.diag(hu)
+        Ts = np.full(N + 1 + extra, float(T))
+        Ts[N + 1:] += hT
+        Y = _call(flow, U, Ts, np.full(N + 1 + extra, float(p)), batched)
+        if not np.all(np.isfinite(Y)):
+            reason = "non_finite: the flow returned NaN or inf"
+            break
+        M = ((Y[1:N + 1] - Y[0]) / hu[:, None]).T
+        if extra:
+            v = (Y[N + 1] - Y[0]) / hT
+        G = Y[0] - u
+        if extra:
+            G = np.concatenate([G, [float(phase(u))]])
+        res = float(np.max(np.abs(G)))
+        if res <= tol:
+            reason = "converged"
+            break
+        if it == max_iter:
+            reason = f"max_iter: residual {res:.2e} after {max_iter} steps"
+            break
+        A = M - np.eye(N)
+        if extra:
+            A = np.vstack([A, phase.c[None]])
+            du = np.linalg.lstsq(A, -G, rcond=None)[0]
+        else:
+            try:
+                du = np.linalg.solve(A, -G)
+            except np.linalg.LinAlgError:
+                reason = "singular: the Newton matrix"
+                break
+        if not np.all(np.isfinite(du)):
+            reason = "singular: the Newton matrix"
+            break
+        u = u + du
+    ok = reason == "converged"
+    err = math.nan
+    if ok:
+        if extra:
+            mu, err = floquet_multipliers(M, v)
+        else:
+            mu = np.linalg.eigvals(M)
+            mu = mu[np.lexsort((-mu.imag, -np.abs(mu)))]
+        amp, mean, harm = _measure(flow, u, T, p, n_samples, component, batched)
+    else:
+        mu, amp, mean, harm = np.zeros(0, complex), math.nan, math.nan, np.zeros(0, complex)
+    return PeriodicOrbit(u=u, T=float(T), p=float(p), converged=ok, reason=reason,
+                         residual=res, iterations=it, multipliers=mu, trivial_error=err,
+                         flow_direction=v,
+                         monodromy=M if M is not None else np.full((N, N), np.nan),
+                         amplitude=amp, mean=mean, harmonics=harm, unit_tol=unit_tol)
+
+
+def forced_branch(flow: Flow, u0, p_values: Sequence[float], period: Callable[[float], float],
+                  *, tol: float = 1e-9, max_iter: int = 20, fd_step: float = 1e-7,
+                  u_scale=1.0, unit_tol: float = 1e-6, imag_tol: float = 1e-8,
+                  n_samples: int = 64, component: int = 0, classify: Callable | None = None,
+                  phase: Callable | None = None) -> Branch:
+    """Forced orbits along ``p_values`` (natural-parameter continuation: each orbit starts
+    from the last one, extrapolated linearly from the last two), the period ``period(p)``
+    (the forcing's). A change of the unstable multipliers' counts between neighbours is an
+    event (``fold``: a real one through +1, the jump of a forced response;
+    ``period_doubling``; ``torus``), not located (``located = False``, the later orbit). The
+    branch stops at the first orbit that does not converge (beyond a fold of the forced
+    response): ``stop_reason`` says where. ``phase(u) -> Phase`` (optional) gives each orbit's
+    phase condition from its starting state (:func:`forced_orbit`)."""
+    orbits: list[PeriodicOrbit] = []
+    events: list[Event] = []
+    stop = "p_values: done"
+    u = _check_state(u0)
+    for i, p in enumerate(map(float, p_values)):
+        dp = orbits[-1].p - orbits[-2].p if len(orbits) >= 2 else 0.0
+        guess = u if dp == 0.0 else orbits[-1].u + (orbits[-1].u - orbits[-2].u) * (
+            (p - orbits[-1].p) / dp)
+        o = forced_orbit(flow, guess, period(p), p, tol=tol, max_iter=max_iter,
+                         fd_step=fd_step, u_scale=u_scale, unit_tol=unit_tol,
+                         n_samples=n_samples, component=component,
+                         phase=phase(guess) if phase is not None else None)
+        if not o.converged:
+            stop = f"no forced orbit at p = {p:.6g} ({o.reason})"
+            break
+        if classify is not None:
+            o = _with_tags(o, classify(o.u, o.T, o.p))
+        if orbits:
+            a = _counts(orbits[-1].multipliers, unit_tol, imag_tol)
+            b = _counts(o.multipliers, unit_tol, imag_tol)
+            for kind, x, y in zip(("fold", "period_doubling", "torus"), a, b):
+                if x != y:
+                    events.append(Event(kind=kind, index=len(orbits) - 1, orbit=o,
+                                        located=False, confirmed=kind == "fold"))
+            if classify is not None:
+                for tag, v in o.tags.items():
+                    if orbits[-1].tags.get(tag) != v:
+                        events.append(Event(kind="tag_change", index=len(orbits) - 1, orbit=o,
+                                            located=False, detail={"tag": tag,
+                                                                   "before": orbits[-1].tags.get(tag),
+                                                                   "after": v}))
+        orbits.append(o)
+        u = o.u
+    return Branch(orbits=tuple(orbits), events=tuple(events), stop_reason=stop)
 
 
 # ----------------------------------------------------------------------------- tangents

@@ -67,7 +67,7 @@ from scipy.optimize import brentq
 from dfwopt.analysis import bifurcation as bf
 from dfwopt.analysis.onset import linear_onset_rpm
 from dfwopt.core.units import rad_s_to_rpm, rpm_to_rad_s
-from dfwopt.models.bits import PDCBit
+from dfwopt.models.bits import PDCBit, RollerConeBit
 from dfwopt.models.lumped import linear
 from dfwopt.models.lumped.params import BHA, PPMD
 from dfwopt.numerics import dde
@@ -78,7 +78,7 @@ from dfwopt.sim import _lumped_kernels as K
 __all__ = ["PARAMETERS", "BitBounceFlow", "HopfPoint", "hopf_points",
            "BounceBranch", "bounce_branch", "Bistability", "bistability", "continue_in",
            "Sweep", "sweep", "GlobalMass", "lightest_globally_stable_mass", "BoundaryCycle",
-           "boundary_cycle", "LABELS"]
+           "boundary_cycle", "LABELS", "forced_response"]
 
 #: Scalars a branch can be continued in: the top-drive speed [rev/min], the formation
 #: stiffness [N/m], the static load W_0 [N], the PPMD's mass [kg] (its natural frequency and
@@ -153,9 +153,9 @@ class BitBounceFlow:
                  parameter: str = "speed_rpm", period_s: float, steps: int | None = None,
                  history_s: float | None = None, surface: str = "trajectory",
                  contact_band: float | None = 0.05, history_step_s: float = 4e-3):
-        if not isinstance(bit, PDCBit):
-            raise ValueError(f"bit: the bit-bounce orbits are those of a PDC bit, got "
-                             f"{type(bit).__name__}")
+        if not isinstance(bit, (PDCBit, RollerConeBit)):
+            raise ValueError(f"bit: a PDCBit or a RollerConeBit, got {type(bit).__name__}")
+        self.is_pdc = isinstance(bit, PDCBit)
         if parameter not in PARAMETERS:
             raise ValueError(f"parameter: must be one of {PARAMETERS}, got {parameter!r}")
         if parameter.startswith("ppmd_") and ppmd is None:
@@ -165,19 +165,22 @@ class BitBounceFlow:
         w_ref0 = rpm_to_rad_s(float(speed_rpm))
         d_rev = lumped.steady_state(bha, bit, w_ref0, float(formation_stiffness_n_per_m)
                                     )["depth_of_cut_m"]
+        if not self.is_pdc:
+            contact_band = None
         if contact_band is not None:
             if not 0 <= contact_band < 1:
                 raise ValueError(f"contact_band: a fraction of the steady depth of cut in "
                                  f"[0, 1), got {contact_band!r}")
             bit = replace(bit, contact_band=float(contact_band) * d_rev)
-        self.contact_band_m = float(bit.contact_band)
+        self.contact_band_m = float(bit.contact_band) if self.is_pdc else 0.0
         self.bha, self.bit, self.ppmd, self.surface = bha, bit, ppmd, surface
         self.parameter = parameter
         self.speed_rpm = float(speed_rpm)
         self.k_c = float(formation_stiffness_n_per_m)
         self.period_s = float(period_s)
-        self.n_blades = int(bit.n_blades)
-        self.pitch = 2.0 * math.pi / self.n_blades
+        # the angle that repeats the bit-rock law: a blade pitch (PDC) or a surface lobe
+        self.n_blades = int(bit.n_blades) if self.is_pdc else 1
+        self.pitch = 2.0 * math.pi / (self.n_blades if self.is_pdc else bit.surface_lobes)
         w_ref = rpm_to_rad_s(self.speed_rpm)
         self.steps = int(steps) if steps else max(16, int(round(self.period_s / 1e-3)))
         self.h = self.period_s / self.steps
@@ -186,13 +189,17 @@ class BitBounceFlow:
         self.dh = max(1, int(round(history_step_s / self.h))) * self.h
         if history_s is None:
             history_s = 2.5 * self.pitch / w_ref
-        self.m = int(math.ceil(history_s / self.dh))
+        # the roller cone's law has no delay: its state carries no history
+        self.m = int(math.ceil(history_s / self.dh)) if self.is_pdc else 0
         self.history_s = self.m * self.dh
         has_f = ppmd is not None
         has_ft = has_f and (ppmd.torsional_stiffness > 0 or ppmd.torsional_damping > 0)
         self.has_ppmd, self.has_ring = has_f, has_ft
         # kernel state entries: (kernel index, kind) with kind position/velocity/angle/speed
         kernel = [(K.S_V, "velocity", "v")]
+        if not self.is_pdc:  # the bit against the mean surface (advancing at the ROP), and
+            # the bit angle's phase within a surface lobe (the wavy surface's phase)
+            kernel = [(K.S_X, "mean_surface", "xb_mean"), (K.S_PHI, "lobe", "lobe")] + kernel
         if has_f:
             kernel += [(K.S_XF, "position", "xf_rel"), (K.S_VF, "velocity", "vf")]
         kernel += [(K.S_PHI, "angle", "phi_rel"), (K.S_W, "speed", "w")]
@@ -200,13 +207,20 @@ class BitBounceFlow:
             kernel += [(K.S_PHIF, "angle", "phif_rel"), (K.S_WF, "speed", "wf")]
         self._kernel = kernel
         ss = lumped.steady_state(bha, bit, w_ref, self.k_c)
-        d_blade = ss["depth_of_cut_m"] / self.n_blades
-        if not d_blade > 0:
-            raise ValueError("bha.static_load: the bit does not drill at the reference point "
-                             "(W_0 below the wear-flat load)")
         mass = bha.mass + (ppmd.mass if has_f else 0.0)
-        unit = {"position": d_blade, "velocity": d_blade * math.sqrt(self.k_c / mass),
-                "angle": self.pitch, "speed": w_ref}
+        if self.is_pdc:
+            d_blade = ss["depth_of_cut_m"] / self.n_blades
+            if not d_blade > 0:
+                raise ValueError("bha.static_load: the bit does not drill at the reference "
+                                 "point (W_0 below the wear-flat load)")
+            unit = {"position": d_blade, "velocity": d_blade * math.sqrt(self.k_c / mass),
+                    "angle": self.pitch, "speed": w_ref}
+        else:
+            x0 = (bit.surface_amplitude if bit.surface_amplitude > 0
+                  else ss["static_penetration_m"])
+            unit = {"position": x0, "velocity": x0 * bit.surface_lobes * w_ref,
+                    "angle": self.pitch, "speed": w_ref}
+        unit["mean_surface"], unit["lobe"] = unit["position"], unit["angle"]
         nk = len(kernel)
         self.n_kernel = nk
         m = self.m
@@ -326,10 +340,15 @@ class BitBounceFlow:
         """The simulator's state at t = 0 of rows ``X`` (physical), each in steps ``dt``."""
         B = X.shape[0]
         nk, m, h = self.n_kernel, self.m, self.dh
-        L = 1 << int(math.ceil(math.log2(math.ceil(self.history_s / float(dt.min())) + 3)))
+        L = (1 << int(math.ceil(math.log2(math.ceil(self.history_s / float(dt.min())) + 3)))
+             if self.is_pdc else 4)
         state = np.zeros((B, NS))
         for i, (kidx, kind, nm) in enumerate(self._kernel):
             state[:, kidx] = X[:, i]
+        if not self.is_pdc:   # the bit at its place against the mean surface; the PPMD by it
+            if self.has_ppmd:
+                state[:, K.S_XF] = X[:, self.index["xf_rel"]] + X[:, self.index["xb_mean"]]
+            return self._linear_ring(state, X, dt, L)
         # the bit at x = 0 (positions relative to it), theta_d(0) = 0 (angles relative to it)
         if self.has_ppmd:
             state[:, K.S_XF] = X[:, self.index["xf_rel"]]
@@ -385,13 +404,54 @@ class BitBounceFlow:
         with ``return_state=True``, a steady start: no ramp) of this flow's model."""
         if np.any(np.asarray(run.ramp_s) > 0):
             raise ValueError("run: a start-up ramp's drive angle is not w_d t")
-        theta = run.drive_angle_rad + self.case([self.p_reference]).speed[0] * run.t
-        return self._read(run, theta) / self.scale
+        w = self.case([self.p_reference]).speed[0]
+        theta = run.drive_angle_rad + w * run.t
+        rop = None if self.is_pdc else np.full(run.state.shape[0],
+                                               self.bit.rop(self.bha.static_load, float(w)))
+        lobe = None if self.is_pdc else np.zeros(run.state.shape[0])
+        return self._read(run, theta, rop, lobe=lobe) / self.scale
 
-    def _read(self, end: RunState, theta: np.ndarray) -> np.ndarray:
+    def _linear_ring(self, state, X, dt, L) -> RunState:
+        """A roller-cone start: the bit at its lobe phase, the top drive at the wind-up of
+        ``phi_rel`` behind it; the law reads no history, the ring only continues the bit's
+        motion backwards at its present rates (the core's bookkeeping wants it monotone)."""
+        B = X.shape[0]
+        phi0 = X[:, self.index["lobe"]]
+        state[:, K.S_PHI] = phi0
+        th0 = phi0 - X[:, self.index["phi_rel"]]
+        if self.has_ring:
+            state[:, K.S_PHIF] = X[:, self.index["phif_rel"]] + th0
+        vb = X[:, self.index["v"]]
+        xb = state[:, K.S_X]
+        wb = np.maximum(X[:, self.index["w"]], 0.0)
+        tau = (np.arange(L)[None, :] + 1.0) * dt[:, None]
+        ring = np.empty((B, 4, L))
+        ring[:, H_X, ::-1] = xb[:, None] - vb[:, None] * tau
+        ring[:, H_V, ::-1] = vb[:, None]
+        ring[:, H_PHI, ::-1] = phi0[:, None] - wb[:, None] * tau
+        ring[:, H_W, ::-1] = wb[:, None]
+        return RunState(step=0, dt=dt.copy(), state=state, stuck=X[:, self.index["w"]] <= 0.0,
+                        ring=ring, newest=np.full(B, L - 1, np.int64),
+                        pointer=np.zeros(B, np.int64), drive_angle_rad=th0,
+                        ramp_s=np.zeros(B))
+
+    def forcing_period(self, p: float, k: int = 1) -> float:
+        """The roller cone's forcing period at parameter ``p``: ``k`` surface lobes passed,
+        2 pi k / (b w_d) [s] (on a periodic orbit the bit turns at the top drive's mean
+        speed)."""
+        if self.is_pdc:
+            raise ValueError("forcing_period: a PDC bit's bounce is not forced")
+        w = float(self.case([p]).speed[0])
+        return 2.0 * math.pi * k / (self.bit.surface_lobes * w)
+
+    def _read(self, end: RunState, theta: np.ndarray, rop=None, lobe=None) -> np.ndarray:
         """The physical state of the end of the runs, relative to the bit and to the top
-        drive's angle ``theta`` (B,) [rad] then."""
+        drive's angle ``theta`` (B,) [rad] then (roller cone: the bit's place against the mean
+        surface, which advanced at ``rop`` (B,) [m/s] since t = 0, and its angle's phase
+        within a lobe, continued from ``lobe`` (B,) [rad], the phase at the start)."""
         B = end.state.shape[0]
+        t_end = np.broadcast_to(np.asarray(end.t, float), (B,))
+        rop = np.zeros(B) if rop is None else rop
         s, ring = end.state, end.ring
         dt = np.broadcast_to(np.asarray(end.dt, float), (B,))
         L = ring.shape[2]
@@ -403,7 +463,13 @@ class BitBounceFlow:
                 v = v - xb
             elif kind == "angle":
                 v = v - theta
+            elif kind == "mean_surface":   # the surface's mean advanced at the ROP
+                v = v - rop * t_end
+            elif kind == "lobe":           # whole lobes removed: the one nearest the start's
+                v = v - np.round((v - lobe) / self.pitch) * self.pitch
             X[:, i] = v
+        if not self.is_pdc:
+            return X
         # the ring in time order with the state now appended: E[:, :, L-1] = now,
         # E[:, :, L-1-r] = sample newest + 1 - r (r = 1..L-1)
         r = np.arange(L - 1, 0, -1)                                  # r for E[..., 0..L-2]
@@ -456,7 +522,8 @@ class BitBounceFlow:
         X = U * self.scale
         ok = np.all(np.isfinite(X), axis=1) & np.isfinite(T) & (T > 0)
         # a blade meets the surface one pitch back: the history must span a pitch
-        ok &= -X[:, self._hist["hp"]][:, -1] >= self.pitch
+        if self.is_pdc:
+            ok &= -X[:, self._hist["hp"]][:, -1] >= self.pitch
         c = self.case(p)
         ok &= (c.speed > 0) & (c.kc > 0)
         if not ok.any():
@@ -474,7 +541,11 @@ class BitBounceFlow:
             res, end = lumped.simulate_from_state(
                 c.bha, self.bit, c.speed[idx], start, n_steps=int(nk),
                 formation_stiffness=c.kc[idx], ppmd=ppmd, surface=self.surface, record=False)
-            Y = self._read(end, c.speed[idx] * Ti) / self.scale
+            rop = None if self.is_pdc else np.array(
+                [self.bit.rop(c.bha.static_load, float(w)) for w in c.speed[idx]])
+            Y = self._read(end, end.drive_angle_rad + c.speed[idx] * Ti, rop,
+                           lobe=None if self.is_pdc else Xi[:, self.index["lobe"]]
+                           ) / self.scale
             Y[res.diverged] = np.nan
             out[idx] = Y
         return out
@@ -1183,3 +1254,42 @@ def boundary_cycle(branch: BounceBranch, speed_rpm: float) -> BoundaryCycle | No
                              depth_fraction=float(0.5 * np.ptp(d) / ss["depth_of_cut_m"]),
                              orbit=o)
     return None
+
+
+# ============================================================================ roller cone
+def forced_response(bha: BHA, bit: RollerConeBit, formation_stiffness_n_per_m: float,
+                    speeds_rpm: Sequence[float], *, ppmd: PPMD | None = None, lobes: int = 1,
+                    settle_s: float = 10.0, dt_sim: float = 1e-3, tol: float = 1e-7,
+                    unit_tol: float = 1e-3) -> BounceBranch:
+    """The roller cone's forced bounce (seed eqs 3.23-3.27): periodic orbits of period
+    ``lobes`` surface lobes, 2 pi lobes / (b w_d), along ``speeds_rpm``
+    (:func:`dfwopt.analysis.bifurcation.forced_branch`: natural-parameter continuation from
+    the cycle a simulation of ``settle_s`` settles to at the first speed; the bit leaving the
+    surface is tagged ``off_bottom``). A multiplier through -1 is a period doubling (the
+    orbit of two lobes takes over), through +1 a jump of the forced response. Without a
+    PPMD the seed's collar has no axial damping: its free vibration neither grows nor decays
+    (multipliers on the unit circle to the difference error, hence ``unit_tol`` 1e-3), and a
+    simulation keeps it beside the forced response whatever its start; where it resonates
+    with the forcing (sqrt(k_c/m) T a whole number of turns) the forced orbit is not isolated
+    and the branch stops there. The bit's angle is a
+    state, so every point of the orbit repeats after the period: each orbit is pinned at the
+    lobe phase of the first (a Poincare section) and its trivial multiplier deflated."""
+    import time
+    t0 = time.perf_counter()
+    sp = np.asarray(speeds_rpm, float)
+    kc = float(formation_stiffness_n_per_m)
+    b = bit.with_stiffness(kc)
+    w = rpm_to_rad_s(sp[:1])
+    r, st = lumped.simulate(bha, b, w, formation_stiffness=[kc], ppmd=ppmd, t_end=settle_s,
+                            perturbation_m_per_s=0.0, return_state=True, record=False,
+                            dt=dt_sim)
+    T0 = 2.0 * math.pi * lobes / (b.surface_lobes * float(w[0]))
+    flow = BitBounceFlow(bha, b, speed_rpm=float(sp[0]), formation_stiffness_n_per_m=kc,
+                         ppmd=ppmd, period_s=T0)
+    u0 = flow.state_of(st)[0]
+    br = bf.forced_branch(flow, u0, sp, lambda p: flow.forcing_period(p, lobes), tol=tol,
+                          component=flow.index["v"], n_samples=32, classify=flow.classify,
+                          unit_tol=unit_tol,
+                          phase=lambda u: bf.section(flow.N, flow.index["lobe"],
+                                                     float(u0[flow.index["lobe"]])))
+    return BounceBranch(flow=flow, branch=br, origin="forced", wall_s=time.perf_counter() - t0)
