@@ -169,3 +169,11 @@ def test_stage_finds_and_verifies_a_design(tmp_path):
     assert a["best"]["total_mass_kg"] <= 0.15 * 8500
     seed = next(c for c in a["candidates"] if c["name"] == "seed_design")
     assert seed["verified"] is False and seed["abscissa_per_s"] > 0
+
+
+def test_summary_says_what_the_verdict_rests_on_and_how_many_pass():
+    from dfwopt.apmd.render import summary_lines
+    res = _record((("steady", True), ("kick", True)))
+    (label, text), = summary_lines(res)
+    assert label == "rests on" and "lumped BHA model" in text
+    assert "at 170 rpm and 25.0 MN/m: 1 of 2 candidates pass" in text

@@ -358,3 +358,14 @@ def test_study_writes_metrics_csv(tmp_path):
     assert {r["whirl"] for r in rows} <= {"forward", "backward", "rolling", "none", "mixed"}
     assert len(rows) == 16
     assert (tmp_path / "fig_5_43_5_44_orbits_startup.png").stat().st_size > 0
+
+
+def test_summary_says_what_the_verdict_rests_on_and_how_many_pass():
+    from types import SimpleNamespace as NS
+    from dfwopt.lateral.render import summary_lines
+    res = NS(verdicts=(NS(passed=True), NS(passed=False), NS(passed=True)),
+             chosen=NS(stabiliser_damping_n_s_per_m=83299.0))
+    (label, text), = summary_lines(res)
+    assert label == "rests on" and "lateral FEM BHA" in text
+    assert "stabiliser damping 83,299 N s/m: 2 of 3 verified candidates pass" in text
+    assert summary_lines(NS(verdicts=(), chosen=None)) == []

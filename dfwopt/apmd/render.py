@@ -10,7 +10,8 @@ from dfwopt.core.stage import embed_figure, result_of
 from dfwopt.core.units import rad_s_to_rpm
 from .figures import draw_figures
 
-__all__ = ["render_section", "draw_figures", "seed_explanation", "startup_explanation"]
+__all__ = ["render_section", "summary_lines", "draw_figures", "seed_explanation",
+           "startup_explanation"]
 
 #: a module whose natural frequency is this many times the bounce frequency (or more) rides
 #: with the BHA like unsprung mass; this many times less and it is isolated from it
@@ -119,6 +120,23 @@ def startup_explanation(res) -> str:
     else:
         text += ", within the clearance and I_sat."
     return text
+
+
+def summary_lines(outcome) -> list[tuple[str, str]]:
+    """The APMD stage's summary line (:func:`dfwopt.report.stage_summary`): what its verdict
+    rests on. The stage verifies on the lumped BHA only (seed Table 5.1: no axial structural
+    damping; the drill pipe's C_T on the torsion), with the AMB loop linearised, at the design
+    point; how many candidates pass is read from the verdicts."""
+    res = result_of(outcome)
+    if not res.verdicts:
+        return []
+    n = sum(v.passed for v in res.verdicts)
+    w, k = res.design_point
+    return [("rests on", f"the lumped BHA model (no axial structural damping) with each "
+                         f"module's AMB loop linearised (PD, amplifier, sensor; its force "
+                         f"limit kept), simulated at {rad_s_to_rpm(w):.0f} rpm and "
+                         f"{k / 1e6:.1f} MN/m: {n} of {len(res.verdicts)} candidates pass "
+                         f"there.")]
 
 
 def render_section(doc, outcome, out_dir) -> None:

@@ -8,7 +8,7 @@ from dfwopt.core.stage import embed_figure, result_of
 from dfwopt.core.units import rad_s_to_rpm
 from .figures import orbit_caption
 
-__all__ = ["render_section", "failure_modes"]
+__all__ = ["render_section", "summary_lines", "failure_modes"]
 
 
 def _design_row(label, c):
@@ -36,6 +36,24 @@ def failure_modes(verdict) -> list[str]:
     contact, a whirl that is not allowed (named), axial vibration, the bending-moment range,
     divergence."""
     return verdict.failure_modes(_phrase)
+
+
+def summary_lines(outcome) -> list[tuple[str, str]]:
+    """The lateral stage's summary line (:func:`dfwopt.report.stage_summary`): what its
+    verdict rests on, read from the result: the lateral FEM BHA (docs/theory/lateral.md) with
+    the chosen design's stabiliser damping, its buckling margin at W_0, and how many of the
+    verified candidates pass."""
+    res = result_of(outcome)
+    vs = res.verdicts
+    if not vs:
+        return []
+    n = sum(v.passed for v in vs)
+    c = res.chosen
+    txt = "the lateral FEM BHA (Timoshenko beams, wellbore contact, its static axial load)"
+    if c is not None:
+        txt += f" with the chosen design's stabiliser damping {c.stabiliser_damping_n_s_per_m:,.0f} N s/m"
+    txt += f": {n} of {len(vs)} verified candidates pass"
+    return [("rests on", txt + ".")]
 
 
 def render_section(doc, outcome, out_dir) -> None:
