@@ -473,19 +473,78 @@ def test_fem_onset_quick_csv_and_chebyshev_matches_simulation(quick_run):
 
 
 def test_fem_ppmd_response_quick(quick_run):
-    """fem_ppmd_response --quick: histories of the five channels for the three models with and
-    without the PPMD. Under the one FEM damping policy (the drillstring carries the lumped C_T
-    as torsional mud) both FEM models are linearly stable at 105 rpm, 100 MN/m with and
-    without the PPMD, which lowers their onsets, and their simulations stay quiet; the lumped
-    model bounces."""
+    """fem_ppmd_response --quick: histories of the five channels for both bits, the three models
+    with and without the PPMD, in the documented columns.
+
+    PDC: under the one FEM damping policy (the drillstring carries the lumped C_T as torsional
+    mud) both FEM models are linearly stable at 105 rpm, 100 MN/m with and without the PPMD,
+    which lowers their onsets, and their simulations stay quiet; the lumped model bounces.
+    Roller cone (from rest): the undamped lumped collar keeps the free vibration W_0/sqrt(k_c m)
+    beside the linear forced response, and the PPMD damps it down to that forced response (so
+    the reduction is significant); the damped FEM models are left with a forced response that
+    the PPMD, tuned above the once-per-revolution forcing, does not reduce. reductions.csv,
+    the summary and the report carry the reductions of metrics.csv's amplitudes."""
     out, summary = quick_run("fem_ppmd_response")
     json.dumps(summary, allow_nan=False)
+    models = ("lumped", "fem_bha", "fem_drillstring")
     rows = _rows(out / "histories.csv")
-    assert {(r["model"], r["ppmd"]) for r in rows} == {
-        (m, p) for m in ("lumped", "fem_bha", "fem_drillstring") for p in ("yes", "no")}
-    amp = summary["axial_velocity_amplitude_mm_per_s"]
-    onset = summary["linear_onset_rpm"]
+    assert list(rows[0]) == ["bit", "t_s", "model", "ppmd", "penetration_m",
+                             "axial_velocity_m_per_s", "rotary_velocity_rad_per_s", "wob_n",
+                             "tob_n_m"]
+    assert {(r["bit"], r["model"], r["ppmd"]) for r in rows} == {
+        (b, m, p) for b in ("pdc", "roller_cone") for m in models for p in ("yes", "no")}
+    assert {p.name for p in out.glob("*.png")} == {"response.png", "response_roller_cone.png"}
+    met = _rows(out / "metrics.csv")
+    assert list(met[0]) == ["bit", "model", "ppmd", "axial_velocity_amplitude_mm_per_s",
+                            "stick_slip_severity", "off_bottom_fraction", "peak_wob_n",
+                            "peak_tob_n_m", "diverged", "rotary_velocity_amplitude_rad_per_s",
+                            "wob_amplitude_n", "tob_amplitude_n_m",
+                            "axial_velocity_amplitude_previous_window_mm_per_s"]
+    assert len(met) == 12 and not any(r["diverged"] == "True" for r in met)
+    # PDC (as before the roller cone was added)
+    pdc = summary["pdc"]
+    amp, onset = pdc["axial_velocity_amplitude_mm_per_s"], pdc["linear_onset_rpm"]
     for m in ("fem_bha", "fem_drillstring"):
         assert onset[f"{m}_ppmd"] < onset[f"{m}_none"] < 105.0
         assert amp[f"{m}_none"] < 1.0 and amp[f"{m}_ppmd"] < 1.0          # kick: 1 mm/s
     assert amp["lumped_none"] > 5.0
+    # the reductions are those of metrics.csv's amplitudes, everywhere they are printed
+    by = {(r["bit"], r["model"], r["ppmd"]): r for r in met}
+    col = {"axial_velocity": ("axial_velocity_amplitude_mm_per_s", 1.0),
+           "rotary_velocity": ("rotary_velocity_amplitude_rad_per_s", 1.0),
+           "wob": ("wob_amplitude_n", 1e-3), "tob": ("tob_amplitude_n_m", 1e-3)}
+    red = _rows(out / "reductions.csv")
+    assert len(red) == 2 * 3 * 4
+    report = (out / "report.md").read_text()
+    for r in red:
+        c, scale = col[r["channel"]]
+        a = float(by[(r["bit"], r["model"], "no")][c])
+        b = float(by[(r["bit"], r["model"], "yes")][c])
+        assert float(r["without"]) == pytest.approx(a * scale, rel=1e-4, abs=1e-9)
+        assert float(r["with"]) == pytest.approx(b * scale, rel=1e-4, abs=1e-9)
+        pct = 100.0 * (1.0 - b / a)
+        assert float(r["reduction_pct"]) == pytest.approx(pct, abs=0.02)
+        s = summary[r["bit"]]["reduction_pct"][r["model"]][r["channel"]]
+        assert s == pytest.approx(pct, abs=0.02)
+        assert (r["significant"] == "True") == (s >= 50.0)
+        if r["bit"] == "roller_cone":
+            assert f"| {r['model']} | " in report and f"| {s:.1f} |" in report
+    # roller cone: the lumped free vibration and its removal; the FEM models' forced response
+    rc = summary["roller_cone"]
+    assert rc["initial"] == "startup"
+    f0, f1 = rc["lumped_forced_mm_per_s"]["none"], rc["lumped_forced_mm_per_s"]["ppmd"]
+    assert f0 == pytest.approx(
+        1e3 * RC.surface_amplitude * rpm_to_rad_s(105.0) * 100e6
+        / abs(100e6 - BHA0.mass * rpm_to_rad_s(105.0) ** 2), rel=1e-9)   # undamped closed form
+    a_rc = rc["axial_velocity_amplitude_mm_per_s"]
+    free = 1e3 * 100e3 / math.sqrt(100e6 * BHA0.mass)                  # W_0 / sqrt(k_c m)
+    assert a_rc["lumped_none"] > f0 + 0.5 * free
+    assert a_rc["lumped_ppmd"] == pytest.approx(f1, rel=0.05)
+    assert rc["other_start_lumped_amplitude_mm_per_s"]["none"] < a_rc["lumped_none"]
+    r_rc = rc["reduction_pct"]
+    assert r_rc["lumped"]["axial_velocity"] > 50.0 and rc["significant"]["lumped"]["wob"]
+    for m in ("fem_bha", "fem_drillstring"):
+        assert abs(r_rc[m]["axial_velocity"]) < 20.0 and not rc["claim_holds"][m]
+    assert ("After the PPMD is added, the all three models indicate a significant reduction"
+            in report)
+    assert "at least 50 % of a channel's amplitude" in report
