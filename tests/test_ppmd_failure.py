@@ -351,7 +351,10 @@ def test_a_rerun_with_a_suggested_value_passes(users_case, which, tmp_path):
     p, r, _ = users_case
     entry = next(e for e in r.ppmd.what_to_change if e["kind"] == which)
     value = tomllib.loads(entry["toml"])[which]
-    q = p.updated({f"ppmd.{which}": value})
+    # the pass is the search's and the verification's: the informing re-checks (FEM damping,
+    # bifurcations) are left out of the rerun
+    q = p.updated({f"ppmd.{which}": value, "ppmd.robustness_damping": [],
+                   "ppmd.bifurcation": False})
     res = ppmd.run_ppmd_stage(q.ppmd, q.drilling, out_dir=tmp_path, progress=False)
     assert res.best is not None and res.best.verdict.passed
     assert res.best.ppmd.mass == pytest.approx(entry["design"]["mass_kg"], rel=1e-9)

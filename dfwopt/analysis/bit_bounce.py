@@ -520,7 +520,9 @@ class BitBounceFlow:
         B = U.shape[0]
         out = np.full((B, self.N), np.nan)
         X = U * self.scale
-        ok = np.all(np.isfinite(X), axis=1) & np.isfinite(T) & (T > 0)
+        # a time under half a step is outside the flow's range (a wild Newton iterate; the
+        # history ring would need T / dt samples)
+        ok = np.all(np.isfinite(X), axis=1) & np.isfinite(T) & (T >= 0.5 * self.h)
         # a blade meets the surface one pitch back: the history must span a pitch
         if self.is_pdc:
             ok &= -X[:, self._hist["hp"]][:, -1] >= self.pitch

@@ -83,8 +83,8 @@ def bifurcation_record(spec: PPMDSpec, drilling: Drilling, best: PPMDCandidate, 
         t = time.perf_counter()
         try:
             r = bb.bistability(bha, bit, kc, ppmd=f, **budget)
-        except (RuntimeError, ValueError) as e:
-            cases[name] = {"error": str(e)}
+        except Exception as e:   # the analysis informs: its failure never fails the stage
+            cases[name] = {"error": f"{type(e).__name__}: {e}"}
             continue
         cases[name] = _case(r, time.perf_counter() - t)
     d = cases["design"]

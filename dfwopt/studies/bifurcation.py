@@ -258,16 +258,12 @@ def figures(data: BifurcationData, out_dir: Path) -> dict[str, Path]:
     return out
 
 
-def render(data: BifurcationData, doc) -> None:
+def _render_bands(d: BifurcationData, doc) -> None:
+    """The Hopf points, criticality, end of the bounce branch and band of each case."""
     from dfwopt.core.document import fmt
-    if data.quick:
-        doc.p("Quick mode: coarser sweeps and shorter branches than the full study.")
-    if data.ppmd is not None:
-        doc.p(f"The PPMD ({data.ppmd_name}): {fmt(data.ppmd.mass)} kg, "
-              f"k {data.ppmd.stiffness:.3g} N/m, c {data.ppmd.damping:.3g} N s/m.")
     doc.h("Hopf points, folds and the bistable band")
     rows = []
-    for name, r, wall in data.cases:
+    for name, r, wall in d.cases:
         band = r.bistable_band_rpm
         rows.append([name, f"{r.formation_stiffness_n_per_m / 1e6:.1f}",
                      f"{r.hopf.speed_rpm:.2f}", f"{r.hopf.seed_axial_onset_rpm:.2f}",
@@ -281,7 +277,7 @@ def render(data: BifurcationData, doc) -> None:
     doc.table(["design", "k_c [MN/m]", "Hopf [rpm]", "seed's axial onset [rpm]",
                "criticality", "bounce branch stable to [rpm] (lost by)", "bistable band [rpm]",
                "sweep bounces up to [rpm]", "wall [s]"], rows)
-    for name, r, _ in data.cases:
+    for name, r, _ in d.cases:
         k = f"{r.formation_stiffness_n_per_m / 1e6:.1f} MN/m"
         d = r.hopf.speed_rpm - r.hopf.seed_axial_onset_rpm
         txt = (f"{name} at {k}: steady drilling loses stability below {r.hopf.speed_rpm:.2f} "
@@ -330,22 +326,32 @@ def render(data: BifurcationData, doc) -> None:
                     f"({'within' if abs(gap) <= step else 'outside'} one sweep step of "
                     f"{step:g} rpm).")
         doc.p(txt)
-    for name, ks, sp, reg in data.chart:
+
+
+def _render_chart(d: BifurcationData, doc) -> None:
+    """The three regions' shares of each chart's grid."""
+    from dfwopt.core.document import fmt
+    for name, ks, sp, reg in d.chart:
         frac = [float(np.mean(reg == r)) for r in (0, 1, 2)]
         doc.p(f"{name}, over {ks.size} stiffnesses ({ks.min() / 1e6:.0f}-{ks.max() / 1e6:.0f} "
               f"MN/m) and {sp.size} speeds ({sp.min():.0f}-{sp.max():.0f} rpm): "
               f"{100 * frac[0]:.0f} % of the grid is linearly unstable, {100 * frac[1]:.0f} % "
               f"linearly stable but bistable (a stable bounce cycle coexists), "
               f"{100 * frac[2]:.0f} % stable for every disturbance.")
-    if data.chart:
+    if d.chart:
         doc.figure(Path("chart.png"), "Three regions: linearly unstable (the seed's axial "
                    "model, Fig 5.16), stable but bistable (below the end of the stable bounce "
                    "branch, or of the brute-force sweep's bounce where no branch was "
                    "computed), stable for every disturbance.")
-    if data.basin:
+
+
+def _render_basin(d: BifurcationData, doc) -> None:
+    """The unstable cycle beside the bisected basin margins."""
+    from dfwopt.core.document import fmt
+    if d.basin:
         doc.h("The unstable cycle as the basin boundary")
         rows, near, far = [], [], 0
-        for n, k, sp, c, m in data.basin:
+        for n, k, sp, c, m in d.basin:
             cap_v, cap_d = bool(m.velocity_capped[0]), bool(m.depth_capped[0])
             rows.append([n, f"{k / 1e6:.1f}", f"{sp:.1f}",
                          f"{1e3 * c.velocity_amplitude_m_per_s:.2f}" if c else "none",
@@ -372,10 +378,15 @@ def render(data: BifurcationData, doc) -> None:
                     f"misses the bounce cycle's basin there although the cycle exists (the "
                     f"sweep finds it).")
         doc.p(txt)
-    g = data.global_mass
+
+
+def _render_global(d: BifurcationData, doc) -> None:
+    """The global criterion's lightest mass."""
+    from dfwopt.core.document import fmt
+    g = d.global_mass
     if g is not None:
-        sp, k = data.global_point
-        wn = math.sqrt(data.ppmd.stiffness / data.ppmd.mass)
+        sp, k = d.global_point
+        wn = math.sqrt(d.ppmd.stiffness / d.ppmd.mass)
         doc.h("The global criterion")
         txt = (f"At {sp:g} rpm and {k / 1e6:g} MN/m, with the PPMD's natural frequency "
                f"{wn:.1f} rad/s and damping ratio held: steady drilling is linearly stable "
@@ -395,8 +406,21 @@ def render(data: BifurcationData, doc) -> None:
             txt += (f"The lightest PPMD of this tuning with no stable bounce cycle beside steady "
                     f"drilling here is about {fmt(heavier)} kg "
                     f"({100 * heavier / BHA().mass:.1f} % of the BHA), against "
-                    f"{fmt(data.ppmd.mass)} kg for the design.")
+                    f"{fmt(d.ppmd.mass)} kg for the design.")
         doc.p(txt)
+
+
+def render(d: BifurcationData, doc) -> None:
+    from dfwopt.core.document import fmt
+    if d.quick:
+        doc.p("Quick mode: coarser sweeps and shorter branches than the full study.")
+    if d.ppmd is not None:
+        doc.p(f"The PPMD ({d.ppmd_name}): {fmt(d.ppmd.mass)} kg, "
+              f"k {d.ppmd.stiffness:.3g} N/m, c {d.ppmd.damping:.3g} N s/m.")
+    _render_bands(d, doc)
+    _render_chart(d, doc)
+    _render_basin(d, doc)
+    _render_global(d, doc)
     doc.figure(Path("diagram.png"), "Bifurcation diagrams: the collar's axial velocity "
                "amplitude against the top-drive speed; continued branches (solid: stable, "
                "dashed: unstable) and the brute-force sweeps.")
