@@ -1001,7 +1001,9 @@ class Bistability:
         Where the large bounce branch (continued from the up-sweep's last bouncing cycle)
         loses stability going up: its fold (or the event in ``loss``); nan if none.
     bistable_band_rpm : tuple of float or None
-        (Hopf speed, fold speed) when the fold lies above the Hopf point.
+        (Hopf speed, upper end) when the upper end lies above the Hopf point: the end of the
+        stable bounce branch, or the up-sweep's last bouncing speed where that is higher (past
+        a torus bifurcation the bounce can go on quasi-periodically).
     small, large : BounceBranch or None
         The branch from the Hopf point and the large bounce branch.
     up, down : Sweep
@@ -1094,7 +1096,11 @@ def bistability(bha: BHA, bit: PDCBit, formation_stiffness_n_per_m: float, *,
             continue
         large, fold, loss, large_error = cand, f, how, ""
         break
-    band = (h.speed_rpm, fold) if math.isfinite(fold) and fold > h.speed_rpm else None
+    # beyond a torus bifurcation the bounce may go on quasi-periodically: the band reaches to
+    # the sweep's last bouncing speed where that is higher than the branch's end
+    ends = [x for x in (fold, top) if math.isfinite(x)]
+    end = max(ends) if ends else math.nan
+    band = (h.speed_rpm, end) if math.isfinite(end) and end > h.speed_rpm else None
     return Bistability(formation_stiffness_n_per_m=kc, hopf=h, criticality=crit,
                        fold_speed_rpm=fold, bistable_band_rpm=band, small=small, large=large,
                        up=up, down=down, smooth_a2=a2, grazing_rpm=grazing,

@@ -111,7 +111,7 @@ def compute(p: dict, quick: bool = False) -> BifurcationData:
             last = r.up.last_bouncing_rpm()
             # the computed end of the stable bounce branch; where none was computed, the
             # brute-force sweep's last bouncing speed above the onset
-            ends.append(r.fold_speed_rpm if r.bistable_band_rpm else
+            ends.append(r.bistable_band_rpm[1] if r.bistable_band_rpm else
                         (last if math.isfinite(last) and last > r.hopf.speed_rpm else -np.inf))
         ratio = 0.0 if f is None else f.mass / bha.mass
         wn = 30.0 if f is None else math.sqrt(f.stiffness / f.mass)
