@@ -54,10 +54,17 @@ scalar: :data:`PARAMETERS`) through the fold of cycles onto the large bounce bra
 is tagged ``off_bottom`` (the depth of cut reaches zero somewhere on it: the bit leaves the
 bottom) and ``sticks`` (the bit speed reaches zero); a change of tag is a grazing event. The
 amplitude is the collar's axial velocity, half peak to peak over one period of a recorded run.
+
+Beside the branches: the brute-force sweeps (:func:`sweep`), the bistable band
+(:func:`bistability`), the unstable cycle as the basin boundary (:func:`boundary_cycle`), the
+global criterion (:func:`lightest_globally_stable_mass`), and the roller cone's forced bounce
+(:func:`forced_response`: its state is the bit against the mean surface and its angle's lobe
+phase, without history; the orbit's period is that of the lobes).
 """
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field, replace
 from typing import Sequence
 
@@ -824,7 +831,6 @@ def bounce_branch(flow: BitBounceFlow, start, p_range: Sequence[float], *, direc
     eps : float
         A Hopf start's amplitude along the eigenfunction (scaled state units).
     """
-    import time
     t0 = time.perf_counter()
     v = flow.index["v"]
     common = dict(tol=tol, component=v, n_samples=32)
@@ -1282,7 +1288,6 @@ def forced_response(bha: BHA, bit: RollerConeBit, formation_stiffness_n_per_m: f
     and the branch stops there. The bit's angle is a
     state, so every point of the orbit repeats after the period: each orbit is pinned at the
     lobe phase of the first (a Poincare section) and its trivial multiplier deflated."""
-    import time
     t0 = time.perf_counter()
     sp = np.asarray(speeds_rpm, float)
     kc = float(formation_stiffness_n_per_m)

@@ -22,6 +22,7 @@ margins of :mod:`dfwopt.verification.basin` at the same points), ``diagram.png``
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -75,7 +76,6 @@ def _design_name(design: str, p: dict) -> str:
 
 
 def compute(p: dict, quick: bool = False) -> BifurcationData:
-    import time
     bha, bit = BHA(), PDCBit()
     for d in p["designs"]:
         if d not in ("bare", "ppmd"):
