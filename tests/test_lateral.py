@@ -364,7 +364,7 @@ def test_summary_says_what_the_verdict_rests_on_and_how_many_pass():
     from types import SimpleNamespace as NS
     from dfwopt.lateral.render import summary_lines
     res = NS(verdicts=(NS(passed=True), NS(passed=False), NS(passed=True)),
-             chosen=NS(stabiliser_damping_n_s_per_m=83299.0))
+             chosen=NS(design=NS(stabiliser_damping=83299.0)))
     (label, text), = summary_lines(res)
     assert label == "rests on" and "lateral FEM BHA" in text
     assert "stabiliser damping 83,299 N s/m: 2 of 3 verified candidates pass" in text

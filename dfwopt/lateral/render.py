@@ -50,8 +50,9 @@ def summary_lines(outcome) -> list[tuple[str, str]]:
     n = sum(v.passed for v in vs)
     c = res.chosen
     txt = "the lateral FEM BHA (Timoshenko beams, wellbore contact, its static axial load)"
-    if c is not None:
-        txt += f" with the chosen design's stabiliser damping {c.stabiliser_damping_n_s_per_m:,.0f} N s/m"
+    if c is not None and c.design is not None:
+        txt += (f" with the chosen design's stabiliser damping "
+                f"{c.design.stabiliser_damping:,.0f} N s/m")
     txt += f": {n} of {len(vs)} verified candidates pass"
     return [("rests on", txt + ".")]
 
