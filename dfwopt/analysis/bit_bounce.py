@@ -169,9 +169,11 @@ class BitBounceFlow:
             raise ValueError(f"parameter: {parameter!r} needs a PPMD")
         if not (period_s > 0 and math.isfinite(period_s)):
             raise ValueError(f"period_s: must be a positive period [s], got {period_s!r}")
-        w_ref0 = rpm_to_rad_s(float(speed_rpm))
-        d_rev = lumped.steady_state(bha, bit, w_ref0, float(formation_stiffness_n_per_m)
-                                    )["depth_of_cut_m"]
+        # the steady state at the reference point (the contact band, below the steady depth
+        # of cut, does not change it): the band's and the scales' reference
+        ss = lumped.steady_state(bha, bit, rpm_to_rad_s(float(speed_rpm)),
+                                 float(formation_stiffness_n_per_m))
+        d_rev = ss["depth_of_cut_m"]
         if not self.is_pdc:
             contact_band = None
         if contact_band is not None:
@@ -213,7 +215,6 @@ class BitBounceFlow:
         if has_ft:
             kernel += [(K.S_PHIF, "angle", "phif_rel"), (K.S_WF, "speed", "wf")]
         self._kernel = kernel
-        ss = lumped.steady_state(bha, bit, w_ref, self.k_c)
         mass = bha.mass + (ppmd.mass if has_f else 0.0)
         if self.is_pdc:
             d_blade = ss["depth_of_cut_m"] / self.n_blades
@@ -656,8 +657,7 @@ def hopf_points(bha: BHA, bit: PDCBit, formation_stiffness_n_per_m: float,
             continue
         s0 = brentq(alpha, grid[i - 1], grid[i], xtol=xtol_rpm, rtol=1e-13)
         mdl = _linear(bha, bit, rpm_to_rad_s(s0), ppmd)
-        roots = mdl.eigenvalues()
-        lam = roots.values if hasattr(roots, "values") else np.asarray(roots)
+        lam = np.asarray(mdl.eigenvalues())
         lam = lam[np.argsort(-lam.real)]
         lam = complex(lam[lam.imag > 0][0])
         D = dde.characteristic_matrix(lam, mdl.A0, list(mdl.A1), list(mdl.tau))
