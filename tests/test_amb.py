@@ -293,14 +293,19 @@ def test_bha_whirl_response_and_voltage_saturation():
     U = lat * np.array([1, -1j, 1, -1j, 0])
     H = loop.freqresp("y_rel", "u", [SPEC.top_drive_speed])[0] @ U
     assert run.peak_orbit_m[0] == pytest.approx(abs(H[0]), rel=0.05)  # after a short transient
-    sat = _run(0.05, v_sat=0.02)  # the unbalance alone asks for about 0.04 V
-    assert sat.peak_voltage_v.max() == pytest.approx(0.02)
-    assert sat.saturation_time_s > 0 and sat.peak_voltage_demand_v.max() > 0.02
+    # the spin-frequency notch removes the unbalance from the radial amplifiers exactly (the
+    # step's unbalance is exact; a first-order hold of it asked for 0.09 V at 2e-5 s, 0.01 V
+    # at 1e-5 s: a discretisation artefact)
+    assert _run(0.05).peak_voltage_demand_v.max() < 1e-6
+    whirl = harmonic_bha_motion(0.05, SPEC.top_drive_speed, lat, 0.0)  # asks for 2.2 V
+    sat = _run(0.05, whirl, v_sat=1.0)
+    assert sat.peak_voltage_v.max() == pytest.approx(1.0)
+    assert sat.saturation_time_s > 0 and sat.peak_voltage_demand_v.max() > 1.0
 
 
 def test_unstable_gains_touch_down_in_time_domain():
     run = simulate(ROTOR, axis_params(SPEC, "radial", 0.6, 0.0024), axis_params(SPEC, "axial"),
-                   SPEC.spin_speed, harmonic_bha_motion(0.5, SPEC.top_drive_speed, 0, 0),
+                   SPEC.spin_speed, harmonic_bha_motion(0.5, SPEC.top_drive_speed, 1e-4, 0),
                    eccentricity=SPEC.eccentricity, v_sat=150, i_sat=20, duration=0.5,
                    h=SPEC.time_step, stop_at=3.5e-3)
     assert run.touchdown and not run.diverged and run.simulated_time_s < 0.5

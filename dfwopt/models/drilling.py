@@ -138,13 +138,14 @@ class Drilling:
         return AxialLoad(geometric_stiffness=bool(on), static_load=float(self.bha.static_load),
                          mud_density=float(self.mud_density))
 
-    def fem_model(self, attachments=()):
+    def fem_model(self, attachments=(), station_depths=()):
         """The :class:`~dfwopt.models.fem.assembly.FEMModel` of ``model`` (a FEM) with these
-        attachments (:class:`~dfwopt.models.fem.assembly.Attachment`)."""
-        return fem_model(self, attachments)
+        attachments (:class:`~dfwopt.models.fem.assembly.Attachment`) and nodes at
+        ``station_depths`` [m above the bit]."""
+        return fem_model(self, attachments, station_depths)
 
 
-def fem_spec(drilling: "Drilling", attachments=()):
+def fem_spec(drilling: "Drilling", attachments=(), station_depths=()):
     """The :class:`~dfwopt.models.fem.assembly.FEMSpec` of ``drilling.model`` (``[drilling.fem]``
     with ``[drilling.bha]``'s defaults; :class:`DrillingFEM`), damped by the one policy
     (:class:`~dfwopt.models.fem.damping.DampingPolicy`), loaded by W_0 and the buoyed weight
@@ -166,9 +167,11 @@ def fem_spec(drilling: "Drilling", attachments=()):
     policy = DampingPolicy(ratio=f.ratio, frequency_hz=f.frequency, axial_mud=f.axial_mud,
                            torsional_mud=f.torsional_mud)
     return policy.spec(sections, top, pipe, attachments=tuple(attachments),
+                       station_depths=tuple(float(x) for x in station_depths),
                        axial_load=drilling.axial_load())
 
 
-def fem_model(drilling: "Drilling", attachments=()):
-    """:func:`fem_spec` assembled."""
-    return fem.assemble(fem_spec(drilling, attachments))
+def fem_model(drilling: "Drilling", attachments=(), station_depths=()):
+    """:func:`fem_spec` assembled (``station_depths``: heights above the bit [m] that are
+    nodes, the bearing stations of rotor modules)."""
+    return fem.assemble(fem_spec(drilling, attachments, station_depths))

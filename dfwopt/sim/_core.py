@@ -212,8 +212,21 @@ def limit_status(mr, s, out):
     return _PY_HOOKS["limit_status"][type(mr)](mr, s, out)
 
 
+def after_step(mr, t, h, s, out):
+    """The model's own update of ``s`` at the end of the step from ``t`` by ``h`` [s], after
+    the RK4 update, sticking and the bit-angle rule (a subsystem stepped exactly over the step,
+    such as the rotor loops of :mod:`dfwopt.sim.coupled`); returns a status. Optional: a model
+    that binds none gets :func:`_no_after_step`."""
+    return _PY_HOOKS["after_step"][type(mr)](mr, t, h, s, out)
+
+
 _STUBS = {f.__name__: f for f in (select, rhs, bit_motion, window_motion, extra_window, record,
-                                  stop_bit, set_bit_angle, limit_status)}
+                                  stop_bit, set_bit_angle, limit_status, after_step)}
+
+
+@njit(inline="always", error_model="numpy")
+def _no_after_step(mr, t, h, s, out):
+    return STATUS_OK
 
 
 def bind(cls, **hooks):
@@ -223,6 +236,8 @@ def bind(cls, **hooks):
     A hook's code is inlined into the core (numba IR) and so compiled with the core's flags:
     the lumped model's short hooks then cost what one hand-written loop costs. A hook that
     needs flags of its own (the FEM's fastmath right-hand side) calls a jitted function."""
+    if "rhs" in hooks and "after_step" not in hooks:
+        hooks = dict(hooks, after_step=_no_after_step)
     for name, impl in hooks.items():
         if name not in _STUBS:
             raise ValueError(f"{name}: not a hook of the core (one of {sorted(_STUBS)})")
@@ -459,6 +474,8 @@ def _advance(m, t, h, s, kk, stuck, phi, out):
     st = limit_status(m, s, out)
     if st == STATUS_OK and w1 * h * m.n_blades > math.pi:  # a blade pitch in < two steps
         st = STATUS_FAST
+    if st == STATUS_OK:
+        st = after_step(m, t, h, s, out)
     return stuck, st
 
 

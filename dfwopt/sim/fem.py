@@ -522,6 +522,47 @@ def simulate(sm: SimModel, bit: PDCBit | RollerConeBit, speed_rad_s, *,
     judge_from_s : scalar or (P,): time [s] from which ``metrics.off_bottom_time_s`` counts
         off-bottom time (default 0; ``ramp_s`` for ``startup``), as the lumped simulator.
     """
+    st = setup(**locals())
+    rec, acc, status, _ = FK.simulate_batch(st.par, st.s0, st.stuck0, st.dt, st.grid_steps,
+                                            st.ring, st.shared, st.ca, st.hook, hist0=st.hist0)
+    return _result(rec, acc, status, st.grid, st.dt, st.nodes, st.inp)
+
+
+@dataclass(frozen=True, eq=False)
+class Setup:
+    """Everything :func:`simulate` hands the kernel, built by :func:`setup` (also the FEM part
+    of :func:`dfwopt.sim.coupled.simulate`): checked inputs, per-run parameters, initial states
+    and histories, the step, the time grid, the recorded nodes and the shared arrays."""
+
+    inp: "_Inputs"
+    par: np.ndarray
+    s0: np.ndarray
+    hist0: np.ndarray
+    stuck0: np.ndarray
+    ca: np.ndarray
+    hook: np.ndarray
+    dt: float
+    grid: tuple
+    nodes: np.ndarray
+    shared: dict
+    ring: int
+    record: bool
+
+    @property
+    def grid_steps(self) -> tuple:
+        return self.grid[:4] + (self.record,)
+
+
+def setup(sm, bit, speed_rad_s, *, static_load=100e3, formation_stiffness=None, lateral=False,
+          eccentricity=None, wob_inclination=None, initial="steady", perturbation_m_per_s=1e-3,
+          rotary_kick_rad_per_s=0.0, lateral_offset_m=0.0, lateral_velocity_m_per_s=0.0,
+          ramp_s=2.0, t_end=20.0, dt=None, h_lambda=0.5, record=True, record_dt=None,
+          window_s=None, record_nodes=None, max_delay_s=10.0, surface="trajectory",
+          gravity=9.81, sprung_kick_m_per_s=None, depth_of_cut_step=0.0,
+          prior_formation_stiffness=None, prior_static_load=None, judge_from_s=None,
+          extra_channels: int = 0) -> Setup:
+    """Check :func:`simulate`'s arguments (the same names) and build its :class:`Setup`;
+    ``extra_channels`` recorded channels per run beyond the FEM's (the size check)."""
     inp = _inputs(sm, bit, speed_rad_s, static_load, formation_stiffness, lateral, eccentricity,
                   wob_inclination, initial, surface, t_end, perturbation_m_per_s,
                   rotary_kick_rad_per_s, sprung_kick_m_per_s, depth_of_cut_step,
@@ -535,15 +576,14 @@ def simulate(sm: SimModel, bit: PDCBit | RollerConeBit, speed_rad_s, *,
                           h_lambda=h_lambda)
     grid = time_grid(t_end, dt, window_s, record_dt, record)
     nodes = _record_nodes(sm.model, record_nodes)
-    nch = FK.NREC0 + 3 * nodes.size
+    nch = FK.NREC0 + 3 * nodes.size + int(extra_channels)
     if record and 8.0 * inp.P * nch * grid[3] > 2e9:
         raise ValueError("record: the histories would exceed 2 GB; pass record=False or a "
                          "coarser record_dt")
     shared = _kernel_arrays(sm, bit, lat, inp.node_mass, nodes)
-    rec, acc, status, _ = FK.simulate_batch(
-        par, s0, stuck0, float(dt), grid[:4] + (bool(record),), ring_length(max_delay_s, dt),
-        shared, ca, hook, hist0=hist0)
-    return _result(rec, acc, status, grid, float(dt), nodes, inp)
+    return Setup(inp=inp, par=par, s0=s0, hist0=hist0, stuck0=stuck0, ca=ca, hook=hook,
+                 dt=float(dt), grid=grid, nodes=nodes, shared=shared,
+                 ring=ring_length(max_delay_s, dt), record=bool(record))
 
 
 @dataclass(frozen=True)

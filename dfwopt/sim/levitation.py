@@ -26,6 +26,7 @@ import numpy as np
 import scipy.linalg
 
 from dfwopt.models.rotor.loop import ClosedLoop, closed_loop
+from dfwopt.sim import _rotor_kernels as RK
 
 __all__ = ["BHAMotion", "harmonic_bha_motion", "LevitationRun", "discretise", "simulate"]
 
@@ -45,6 +46,9 @@ class BHAMotion:
     axial_acceleration : ndarray, shape (n,), optional
         Informative (plots); the simulation needs displacements only (the rotor is
         modelled in the inertial frame, so the BHA enters through the air gap).
+    interpolation : {"cubic", "linear"}
+        Between the samples: a cubic spline (default; see :meth:`stator`) or linear (the
+        motion of a simulator that steps the loop with it, as :mod:`dfwopt.sim.coupled` does).
     """
 
     t: np.ndarray
@@ -52,6 +56,7 @@ class BHAMotion:
     lateral_a: np.ndarray
     lateral_b: np.ndarray
     axial_acceleration: np.ndarray | None = None
+    interpolation: str = "cubic"
 
     def __post_init__(self):
         t = np.asarray(self.t, dtype=float)
@@ -65,6 +70,9 @@ class BHAMotion:
                                  f"{v.shape}")
             object.__setattr__(self, name, v)
         object.__setattr__(self, "t", t)
+        if self.interpolation not in ("cubic", "linear"):
+            raise ValueError(f"BHAMotion.interpolation must be 'cubic' or 'linear', got "
+                             f"{self.interpolation!r}")
 
     @classmethod
     def from_drillstring(cls, result, run: int = 0) -> "BHAMotion":
@@ -104,7 +112,8 @@ class BHAMotion:
             raise ValueError(f"window [{start}, {stop}] s holds fewer than 2 samples")
         acc = None if self.axial_acceleration is None else np.asarray(self.axial_acceleration)[k]
         return BHAMotion(t=self.t[k], axial=self.axial[k], lateral_a=self.lateral_a[k],
-                         lateral_b=self.lateral_b[k], axial_acceleration=acc)
+                         lateral_b=self.lateral_b[k], axial_acceleration=acc,
+                         interpolation=self.interpolation)
 
     def stator(self, t) -> np.ndarray:
         """Stator displacement at the 5 axes ``[xA, yA, xB, yB, z]`` at times ``t``,
@@ -124,7 +133,7 @@ class BHAMotion:
         from scipy.interpolate import CubicSpline, interp1d
         cols = np.stack([self.lateral_a[:, 0], self.lateral_a[:, 1], self.lateral_b[:, 0],
                          self.lateral_b[:, 1], self.axial], axis=1)
-        if self.t.size < 4:
+        if self.t.size < 4 or self.interpolation == "linear":
             return interp1d(self.t, cols, axis=0)
         return CubicSpline(self.t, cols, axis=0)
 
@@ -193,9 +202,10 @@ def discretise(loop: ClosedLoop, h: float) -> Discretised:
 
 
 @numba.njit(cache=True)
-def _march(Phi, G0, G1, Gn, Gd, x0, W, noise, Cvpa, Dvpa_n, Cy, icur, v_sat, i_sat,
-           record_every, Crec, Drec_w, Drec_d, stop_at):
-    """The time-stepping kernel (see :func:`simulate`); returns records and metrics."""
+def _march(Phi, G0, G1, Gn, Gd, Yr, Yi, spin, h, x0, W, noise, Cvpa, Dvpa_n, Cy, icur, v_sat,
+           i_sat, record_every, Crec, Drec_w, Drec_d, stop_at):
+    """The time-stepping kernel (see :func:`simulate`; the step is
+    :func:`dfwopt.sim._rotor_kernels.loop_step`); returns records and metrics."""
     n = x0.size
     nsteps = W.shape[0] - 1
     nrec = nsteps // record_every + 1
@@ -203,6 +213,7 @@ def _march(Phi, G0, G1, Gn, Gd, x0, W, noise, Cvpa, Dvpa_n, Cy, icur, v_sat, i_s
     x = x0.copy()
     xn = np.zeros(n)
     d = np.zeros(5)
+    yr = np.zeros(5)
     peak_rel = np.zeros(5)
     peak_orbit = np.zeros(2)
     peak_i = np.zeros(5)
@@ -212,33 +223,13 @@ def _march(Phi, G0, G1, Gn, Gd, x0, W, noise, Cvpa, Dvpa_n, Cy, icur, v_sat, i_s
     done = nsteps
     diverged = False
     for k in range(nsteps + 1):
-        # amplifier: voltage saturation -> deficiency d (held over the step)
-        saturated = False
-        for j in range(5):
-            v = Dvpa_n[j] * noise[k, j]
-            for m in range(n):
-                v += Cvpa[j, m] * x[m]
-            vs = min(max(v, -v_sat), v_sat)
-            d[j] = vs - v
-            if abs(v) > v_sat or abs(x[icur[j]]) >= i_sat:
-                saturated = True
-            if abs(v) > peak_vdem[j]:
-                peak_vdem[j] = abs(v)
-            if abs(vs) > peak_vpa[j]:
-                peak_vpa[j] = abs(vs)
-            if abs(x[icur[j]]) > peak_i[j]:
-                peak_i[j] = abs(x[icur[j]])
-        if saturated:
+        if RK.amplifier(x, noise[k], Cvpa, Dvpa_n, icur, v_sat, i_sat, d, peak_i, peak_vpa,
+                        peak_vdem):
             sat_steps += 1
-        # relative displacement at the bearings
-        yr = np.zeros(5)
+        RK.relative_displacement(x, W[k], Cy, yr)
         for j in range(5):
-            s = -W[k, j]
-            for m in range(n):
-                s += Cy[j, m] * x[m]
-            yr[j] = s
-            if abs(s) > peak_rel[j]:
-                peak_rel[j] = abs(s)
+            if abs(yr[j]) > peak_rel[j]:
+                peak_rel[j] = abs(yr[j])
         for b in range(2):
             r = math.sqrt(yr[2 * b] ** 2 + yr[2 * b + 1] ** 2)
             if r > peak_orbit[b]:
@@ -249,10 +240,8 @@ def _march(Phi, G0, G1, Gn, Gd, x0, W, noise, Cvpa, Dvpa_n, Cy, icur, v_sat, i_s
                 s = 0.0
                 for m in range(n):
                     s += Crec[r_, m] * x[m]
-                for m in range(W.shape[1]):
-                    s += Drec_w[r_, m] * W[k, m]
                 for m in range(5):
-                    s += Drec_d[r_, m] * d[m]
+                    s += Drec_w[r_, m] * W[k, m] + Drec_d[r_, m] * d[m]
                 rec[kr, r_] = s
         big = False
         for j in range(5):
@@ -264,20 +253,23 @@ def _march(Phi, G0, G1, Gn, Gd, x0, W, noise, Cvpa, Dvpa_n, Cy, icur, v_sat, i_s
             break
         if k == nsteps:
             break
-        for m in range(n):
-            s = 0.0
-            for l in range(n):
-                s += Phi[m, l] * x[l]
-            for l in range(W.shape[1]):
-                s += G0[m, l] * W[k, l] + G1[m, l] * W[k + 1, l]
-            for l in range(5):
-                s += Gn[m, l] * noise[k, l] + Gd[m, l] * d[l]
-            xn[m] = s
-        for j in range(5):
-            c = xn[icur[j]]
-            xn[icur[j]] = min(max(c, -i_sat), i_sat)
-        x[:] = xn
+        RK.loop_step(Phi, G0, G1, Gn, Gd, Yr, Yi, spin * h * k, x, xn, W[k], W[k + 1],
+                     noise[k], d, icur, i_sat)
     return rec, done, diverged, peak_rel, peak_orbit, peak_i, peak_vpa, peak_vdem, sat_steps
+
+
+def unbalance_increment(loop: ClosedLoop, disc: Discretised, rotor, spin: float,
+                        eccentricity: float) -> tuple[np.ndarray, np.ndarray]:
+    """``Y = (e^{j Omega h} I - Phi) X`` (real and imaginary parts) of the steady unbalance whirl
+    ``X = (j Omega I - A)^-1 B_f F`` (``F`` the forward unbalance ``m e Omega^2 [1, -j]`` at the
+    centre of mass): the exact per-step increment of the unbalance
+    (:mod:`dfwopt.sim._rotor_kernels`)."""
+    F = np.zeros(5, dtype=complex)
+    F[0], F[1] = 1.0, -1.0j
+    F *= rotor.mass * eccentricity * spin**2
+    X = np.linalg.solve(1j * spin * np.eye(loop.n) - loop.A, loop.B["f"] @ F)
+    Y = np.exp(1j * spin * disc.h) * X - disc.Phi @ X
+    return np.ascontiguousarray(Y.real), np.ascontiguousarray(Y.imag)
 
 
 #: Recorded signals, 5 axes each, in the order of :data:`dfwopt.models.rotor.loop.AXES`
@@ -342,7 +334,8 @@ def initial_state(loop: ClosedLoop, rotor, spin: float, eccentricity: float,
 def simulate(rotor, radial, axial, spin: float, motion: BHAMotion, *,
              eccentricity: float, v_sat: float, i_sat: float, duration: float, h: float,
              cross_coupled_stiffness: float = 0.0, noise_rms: float = 0.0, seed: int = 0,
-             record_every: int = 10, stop_at: float = 3.5e-3) -> LevitationRun:
+             record_every: int = 10, stop_at: float = 3.5e-3,
+             initial_velocity=None) -> LevitationRun:
     """Simulate the saturated 5-axis levitation loop driven by BHA motion and unbalance.
 
     Parameters
@@ -366,6 +359,15 @@ def simulate(rotor, radial, axial, spin: float, motion: BHAMotion, *,
     stop_at : float
         Stop when a relative displacement exceeds this [m] (the rotor is on its catcher
         bearings long before): ``touchdown``; ``diverged`` means a non-finite state.
+    initial_velocity : array_like (5,), optional
+        Stator velocity at the start [m/s] (the rotor rides with it); default the first
+        difference of the motion's samples.
+
+    Notes
+    -----
+    One step of the loop is :func:`dfwopt.sim._rotor_kernels.loop_step` (the unbalance exact,
+    the stator motion a first-order hold between the interpolated samples), the same step the
+    rotors inside the FEM BHA take (:mod:`dfwopt.sim.coupled`).
     """
     if not (v_sat > 0 and i_sat > 0):
         raise ValueError("v_sat and i_sat must be > 0")
@@ -380,30 +382,22 @@ def simulate(rotor, radial, axial, spin: float, motion: BHAMotion, *,
     t = motion.t[0] + h * np.arange(nsteps + 1)
     loop = closed_loop(rotor, radial, axial, spin, cross_coupled_stiffness)
     disc = discretise(loop, h)
-    u = motion.stator(t)
-    ph = spin * (t - t[0])
-    fu = rotor.mass * eccentricity * spin**2
-    f = np.zeros((t.size, 5))
-    f[:, 0], f[:, 1] = fu * np.cos(ph), fu * np.sin(ph)
-    W = np.ascontiguousarray(np.hstack([u, f]))
+    u = np.ascontiguousarray(motion.stator(t))
+    unb_r, unb_i = unbalance_increment(loop, disc, rotor, spin, eccentricity)
     rng = np.random.default_rng(seed)
-    if noise_rms > 0:
-        # white samples held per step, scaled so that the sensor output (first-order lag
-        # tau_s, unit DC gain) carries noise_rms: var_out = (1 - a) / (1 + a) var_in
-        a = np.exp(-h / np.array([radial.tau_s] * 4 + [axial.tau_s]))
-        noise = noise_rms * np.sqrt((1 + a) / (1 - a)) * rng.standard_normal((t.size, 5))
-    else:
-        noise = np.zeros((t.size, 5))
-    du0 = (u[1] - u[0]) / h
+    noise = noise_scale(radial, axial, h, noise_rms) * rng.standard_normal((t.size, 5)) \
+        if noise_rms > 0 else np.zeros((t.size, 5))
+    du0 = (u[1] - u[0]) / h if initial_velocity is None else np.asarray(initial_velocity, float)
+    # the initial phase of the steady whirl is that of the unbalance at t[0]
     x0 = initial_state(loop, rotor, spin, eccentricity, u[0], du0)
-    # the initial phase of the steady whirl is that of f at t[0]
     Crec, Dw, Dd = _record_maps(loop)
     Cvpa = loop.C["v_pa"]
     Dvpa_n = np.diag(loop.d("v_pa", "n")).copy()
     rec, done, diverged, prel, porb, pi, pv, pvd, nsat = _march(
-        disc.Phi, disc.G0, disc.G1, disc.Gn, disc.Gd, x0, W, noise, Cvpa, Dvpa_n,
+        disc.Phi, _c(disc.G0[:, :5]), _c(disc.G1[:, :5]), disc.Gn, disc.Gd, unb_r, unb_i,
+        float(spin), float(h), x0, u, noise, Cvpa, Dvpa_n,
         np.ascontiguousarray(loop.C["y_rel"]), loop.current_index.astype(np.int64),
-        float(v_sat), float(i_sat), int(record_every), Crec, Dw, Dd, float(stop_at))
+        float(v_sat), float(i_sat), int(record_every), Crec, _c(Dw[:, :5]), Dd, float(stop_at))
     nrec = done // record_every + 1
     rec = rec[:nrec]
     sig = {name: rec[:, 5 * k:5 * k + 5] for k, name in enumerate(RECORDED)}
@@ -420,6 +414,18 @@ def simulate(rotor, radial, axial, spin: float, motion: BHAMotion, *,
                          diverged=bool(diverged), touchdown=stopped and not diverged,
                          note=note,
                          meta={"steps": int(done), "h_s": h, "n_states": loop.n})
+
+
+def noise_scale(radial, axial, h: float, noise_rms: float) -> np.ndarray:
+    """Standard deviation [V] (5,) of the white sensor-noise samples held per step ``h`` [s] such
+    that the sensor output (first-order lag ``tau_s``, unit DC gain) carries ``noise_rms`` [V]:
+    ``var_out = (1 - a) / (1 + a) var_in``, ``a = exp(-h / tau_s)``."""
+    a = np.exp(-h / np.array([radial.tau_s] * 4 + [axial.tau_s]))
+    return noise_rms * np.sqrt((1 + a) / (1 - a))
+
+
+def _c(a):
+    return np.ascontiguousarray(a, dtype=float)
 
 
 def _record_maps(loop: ClosedLoop):

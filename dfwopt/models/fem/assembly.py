@@ -51,7 +51,8 @@ Boundary conditions
 Stabilisers, point masses, attachments
 --------------------------------------
 Each sits at a node: a feature depth that is not on the mesh splits its element (unless it is
-within 5 % of an element length of a node, where it snaps to that node). A stabiliser is a
+within 5 % of an element length of a node, where it snaps to that node; ``station_depths``,
+the bearing stations of rotor modules, never snap). A stabiliser is a
 lateral spring/damper to the wellbore in both x and y; with ``clearance = 0`` it is always in
 contact and part of K and C, with ``clearance > 0`` it is a contact element left out of K and C
 (the simulator applies it when the lateral displacement exceeds the clearance; its arrays are in
@@ -278,6 +279,8 @@ class FEMSpec:
     stabilisers: tuple[Stabiliser, ...] = opt(())
     point_masses: tuple[PointMass, ...] = opt(())
     attachments: tuple[Attachment, ...] = opt(())
+    station_depths: tuple[float, ...] = opt((), doc="heights above the bit [m] that must be "
+                                            "nodes (the bearing stations of rotor modules)")
     damping: Damping = opt(Damping)
     axial_load: AxialLoad = opt(AxialLoad, doc="static axial load of the geometric stiffness")
 
@@ -373,6 +376,10 @@ def _check_spec(spec):
                     out.append((f"{p}mass", f"must be > 0, got {f.mass!r}"))
                 if (f.torsional_stiffness > 0 or f.torsional_damping > 0) and not f.inertia > 0:
                     out.append((f"{p}inertia", "a torsional spring/damper needs an inertia > 0"))
+    for i, dp in enumerate(spec.station_depths):
+        if not _num(dp) or not math.isfinite(dp) or not 0 <= dp <= top * (1 + 1e-12):
+            out.append((f"station_depths[{i}]", f"must be a height in [0, {top:g}] m above the "
+                                               f"bit, got {dp!r}"))
     out += _check_nonneg(spec.top, "top.", ("mass", "inertia", "torsional_stiffness",
                                             "torsional_damping"))
     out += _check_nonneg(spec, "", ("hook_stiffness",))
@@ -855,11 +862,13 @@ def _mesh(spec: FEMSpec):
     z = np.array(z)
     el_sec = list(el_sec)
     feats = ([f.depth for f in spec.stabilisers] + [f.depth for f in spec.point_masses]
-             + [f.depth for f in spec.attachments])
+             + [f.depth for f in spec.attachments] + list(spec.station_depths))
+    exact = set(float(x) for x in spec.station_depths)
     for d in sorted(set(float(x) for x in feats)):
         e = int(np.clip(np.searchsorted(z, d) - 1, 0, len(z) - 2))
         le = z[e + 1] - z[e]
-        if min(abs(d - z[e]), abs(z[e + 1] - d)) <= _SNAP * le:
+        snap = 1e-9 * max(le, 1.0) if d in exact else _SNAP * le  # stations are never moved
+        if min(abs(d - z[e]), abs(z[e + 1] - d)) <= snap:
             continue
         z = np.insert(z, e + 1, d)
         el_sec.insert(e + 1, el_sec[e])

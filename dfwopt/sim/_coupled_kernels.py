@@ -1,0 +1,248 @@
+"""Compiled (numba) model of the FEM string with flywheel rotors on their magnetic bearings inside
+it, for the time-stepping core; see :mod:`dfwopt.sim.coupled` for the model and the coupling.
+
+The FEM part is :mod:`dfwopt.sim._fem_kernels` unchanged (its right-hand side and hooks, on
+this model's per-run tuple, which carries the FEM's fields and the rotors'). After the FEM
+string's RK4 step (the core's ``after_step`` hook) every rotor module takes ``msub`` exact
+loop steps (:func:`dfwopt.sim._rotor_kernels.loop_step`) over it, with the collar's displacement
+at its stations interpolated linearly between the step's ends; the mean bearing force of those
+sub-steps acts on the collar's station nodes over the next FEM step (the rotor lags the collar
+by nothing, the collar feels the rotor one step late).
+
+Per module ``q`` the state after the FEM's ``2 (rA + rL)`` coordinates holds (offsets in
+``NB + n``): the loop state (``n``), then :data:`B_F` the mean force on the collar (5), the
+station displacement at the last step's end :data:`B_U` (5), and the running peaks of the
+relative displacement :data:`B_PREL` (5), of the orbit radius at A and B :data:`B_PORB` (2),
+the current, the amplifier voltage and its demand (5 each), the saturated sub-steps
+:data:`B_NSAT` and the touchdown time :data:`B_TTD` (-1: none). RK4 leaves them as they
+are (their derivatives are zero).
+
+A rotor whose relative displacement passes ``stop_at`` has touched down: it is on its catcher
+bearings (what happens there is :mod:`dfwopt.sim.drop`'s), so it leaves the loop: its state and
+peaks stay as they were at the touchdown and it exerts no more bearing force on the collar,
+which runs on.
+"""
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numpy as np
+from numba import njit, prange
+
+from dfwopt.sim import _core
+from dfwopt.sim import _fem_kernels as FK
+from dfwopt.sim import _rotor_kernels as RK
+from dfwopt.sim._core import STATUS_BLOWUP, STATUS_OK
+
+# --- offsets in a module's state block after its loop state (n) ----------------------------
+B_F, B_U, B_PREL, B_PORB, B_PI, B_PVPA, B_PVDEM, B_NSAT, B_TTD, NB = (
+    0, 5, 10, 15, 17, 22, 27, 32, 33, 34)
+#: recorded channels per module after the FEM's: relative displacement (5), coil current (5)
+NREC_MODULE = 10
+
+_ROTOR = ("Phi G0 G1 Gn Gd Yr Yi Cvpa Dvpa Cy Cf Dfu nscale spin vsat isat icur st_x st_z "
+          "seed scratch nmod nloop msub cforce stop_at nsf")
+#: the batch: the FEM's (:data:`dfwopt.sim._fem_kernels.Batch`), then the modules' loops per
+#: run ``(P, M, ...)``, their stations ``st_x (M, 2)`` (lateral node of A, B) and ``st_z (M,)``
+#: (axial node), per-run noise seeds and scratch, and the scalars
+Batch = namedtuple("CoupledBatch", FK.Batch._fields + tuple(_ROTOR.split()))
+Run = namedtuple("CoupledRun", FK.Run._fields + tuple(_ROTOR.split()))
+
+
+@njit(cache=True, error_model="numpy")
+def _select(batch, p):
+    b = batch
+    pr = b.par[p]
+    return Run(pr, b.ca[p], b.hook[p], b.AAa, b.bax, b.btor, b.mbax, b.mbtor, b.sb, b.mT,
+               b.cT, b.com, b.om, b.zrow, b.trow, b.mz, b.mt, b.AAl, b.AGl, b.xrow, b.yrow,
+               b.mx, b.my, b.clear, b.rad, b.unb, b.bthx, b.bthy, b.st_node, b.st_k, b.st_c,
+               b.st_cl, b.lp, b.xidx, b.yidx, b.rec_nodes, b.rA, b.rL, pr[FK.P_N],
+               pr[FK.P_TJUDGE], b.Phi[p], b.G0[p], b.G1[p], b.Gn[p], b.Gd[p], b.Yr[p],
+               b.Yi[p], b.Cvpa[p], b.Dvpa[p], b.Cy[p], b.Cf[p], b.Dfu[p], b.nscale[p],
+               b.spin[p], b.vsat[p], b.isat[p], b.icur, b.st_x, b.st_z, b.seed[p],
+               b.scratch[p], b.nmod, b.nloop, b.msub, b.cforce, b.stop_at, b.nsf)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _lat(mr, s, n, row_idx, rows):
+    """Lateral displacement of node ``n`` (x or y by ``row_idx``/``rows``) from state ``s``."""
+    if mr.rL == 0:
+        return 0.0
+    ol = 2 * mr.rA
+    i = row_idx[n]
+    if i >= 0:
+        return s[ol + i]
+    return FK._dot(rows[n], s, ol, mr.rL)
+
+
+@njit(cache=True, error_model="numpy")
+def stations(mr, s, q, u):
+    """The collar's displacement ``[xA, yA, xB, yB, z]`` at module ``q``'s stations (5,)."""
+    for b in range(2):
+        n = mr.st_x[q, b]
+        u[2 * b] = _lat(mr, s, n, mr.xidx, mr.xrow)
+        u[2 * b + 1] = _lat(mr, s, n, mr.yidx, mr.yrow)
+    u[4] = FK._dot(mr.zrow[mr.st_z[q]], s, 0, mr.rA)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract", "nsz"})
+def _rhs(mr, t, s, ds, stuck, jptr, k_new, Hx, Hv, Hp, Hw, dt, out):
+    """The FEM string's derivative (:func:`dfwopt.sim._fem_kernels._rhs`), plus the modules'
+    mean bearing forces of the last step at their station nodes."""
+    FK._rhs(mr, t, s, ds, stuck, jptr, k_new, Hx, Hv, Hp, Hw, dt, out)
+    if mr.cforce == 0.0:
+        return
+    rA, rL = mr.rA, mr.rL
+    blk = mr.nloop + NB
+    for q in range(mr.nmod):
+        o = mr.nsf + q * blk + mr.nloop + B_F
+        if rL > 0:
+            for b in range(2):
+                n = mr.st_x[q, b]
+                FK._axpy2(s[o + 2 * b], mr.mx[n], s[o + 2 * b + 1], mr.my[n], ds,
+                          2 * rA + rL, rL)
+        FK._axpy2(s[o + 4], mr.mz[mr.st_z[q]], 0.0, mr.mz[mr.st_z[q]], ds, rA, rA)
+
+
+@njit(cache=True, error_model="numpy")
+def _rhs_hook(mr, t, s, ds, stuck, jptr, k_new, Hx, Hv, Hp, Hw, dt, out):
+    _rhs(mr, t, s, ds, stuck, jptr, k_new, Hx, Hv, Hp, Hw, dt, out)
+
+
+@njit(cache=True, error_model="numpy")
+def _modules_step(mr, t, h, s):
+    """Every module's ``msub`` exact loop steps over the FEM step from ``t`` by ``h``
+    (module docstring); returns a status."""
+    n = mr.nloop
+    blk = n + NB
+    m = mr.msub
+    hr = h / m
+    w = mr.scratch
+    u1 = w[0:5]
+    ua = w[5:10]
+    ub = w[10:15]
+    nz = w[15:20]
+    d = w[20:25]
+    yr = w[25:30]
+    fsum = w[30:35]
+    xn = w[35:35 + n]
+    k0 = int(round(t / h)) * m
+    for q in range(mr.nmod):
+        o = mr.nsf + q * blk
+        x = s[o:o + n]
+        b = s[o + n:o + blk]
+        if b[B_TTD] >= 0.0:  # on its catcher bearings: out of the loop (module docstring)
+            continue
+        stations(mr, s, q, u1)
+        for j in range(5):
+            fsum[j] = 0.0
+        landed = False
+        Phi, G0, G1, Gn, Gd = mr.Phi[q], mr.G0[q], mr.G1[q], mr.Gn[q], mr.Gd[q]
+        Cy, Cf, Dfu, Cv, Dv = mr.Cy[q], mr.Cf[q], mr.Dfu[q], mr.Cvpa[q], mr.Dvpa[q]
+        icur = mr.icur[q]
+        sc = mr.nscale[q]
+        noisy = sc[0] != 0.0 or sc[4] != 0.0
+        for i in range(m):
+            a0 = i / m
+            a1 = (i + 1) / m
+            for j in range(5):
+                ua[j] = b[B_U + j] + a0 * (u1[j] - b[B_U + j])
+                ub[j] = b[B_U + j] + a1 * (u1[j] - b[B_U + j])
+                nz[j] = 0.0
+            if noisy:
+                key = (np.uint64(mr.seed) * np.uint64(0x100000001B3)
+                       + np.uint64(q) * np.uint64(0x9E3779B1) + np.uint64(k0 + i))
+                RK.gauss5(key, nz)
+                for j in range(5):
+                    nz[j] *= sc[j]
+            if RK.amplifier(x, nz, Cv, Dv, icur, mr.vsat[q], mr.isat[q], d, b[B_PI:B_PI + 5],
+                            b[B_PVPA:B_PVPA + 5], b[B_PVDEM:B_PVDEM + 5]):
+                b[B_NSAT] += 1.0
+            RK.relative_displacement(x, ua, Cy, yr)
+            big = False
+            for j in range(5):
+                v = abs(yr[j])
+                if v > b[B_PREL + j]:
+                    b[B_PREL + j] = v
+                if not (v < mr.stop_at):
+                    big = True
+                f = Dfu[j, 0] * ua[0] + Dfu[j, 1] * ua[1] + Dfu[j, 2] * ua[2] + \
+                    Dfu[j, 3] * ua[3] + Dfu[j, 4] * ua[4]
+                row = Cf[j]
+                for k in range(n):
+                    f += row[k] * x[k]
+                fsum[j] += f
+            for bb in range(2):
+                r = math.sqrt(yr[2 * bb] ** 2 + yr[2 * bb + 1] ** 2)
+                if r > b[B_PORB + bb]:
+                    b[B_PORB + bb] = r
+            if big:
+                b[B_TTD] = t + i * hr
+                landed = True
+                break
+            RK.loop_step(Phi, G0, G1, Gn, Gd, mr.Yr[q], mr.Yi[q], mr.spin[q] * (t + i * hr),
+                         x, xn, ua, ub, nz, d, icur, mr.isat[q])
+        for j in range(5):
+            b[B_F + j] = 0.0 if landed else -fsum[j] / m  # the reaction on the collar
+            b[B_U + j] = u1[j]
+        for k in range(n):
+            if not math.isfinite(x[k]):
+                return STATUS_BLOWUP
+    return STATUS_OK
+
+
+@njit(cache=True, error_model="numpy")
+def _after_step(mr, t, h, s, out):
+    if mr.nmod == 0:
+        return STATUS_OK
+    return _modules_step(mr, t, h, s)
+
+
+@njit(cache=True, error_model="numpy")
+def _record(mr, rec, ir, t, s, ds, out, phi, w):
+    FK._record(mr, rec, ir, t, s, ds, out, phi, w)
+    c0 = FK.NREC0 + 3 * mr.rec_nodes.shape[0]
+    n = mr.nloop
+    blk = n + NB
+    u = mr.scratch[0:5]
+    for q in range(mr.nmod):
+        o = mr.nsf + q * blk
+        x = s[o:o + n]
+        stations(mr, s, q, u)
+        for j in range(5):
+            v = -u[j]
+            row = mr.Cy[q, j]
+            for k in range(n):
+                v += row[k] * x[k]
+            rec[c0 + NREC_MODULE * q + j, ir] = v
+            rec[c0 + NREC_MODULE * q + 5 + j, ir] = x[mr.icur[q, j]]
+
+
+_core.bind(Batch, select=_select)
+_core.bind(Run, rhs=_rhs_hook, bit_motion=FK._bit_motion, window_motion=FK._window_motion,
+           extra_window=FK._extra_window, record=_record, stop_bit=FK._stop_bit,
+           set_bit_angle=FK._set_bit_angle, limit_status=FK._limit_status,
+           after_step=_after_step)
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def integrate(batch, io, g):
+    """The core over the runs of ``batch`` in parallel threads
+    (:func:`dfwopt.sim._core.run_one`)."""
+    for p in prange(io.state.shape[0]):
+        _core.run_one(batch, p, io, g)
+
+
+def simulate_batch(par, state0, stuck0, dt, grid_steps, L, shared, ca, hook, rotor, *,
+                   hist0=None, start=None, keep_state=True):
+    """Integrate P runs (:func:`dfwopt.sim._fem_kernels.simulate_batch` with the modules'
+    arrays ``rotor``, by the names of :data:`Batch` after the FEM's). Returns (rec, acc,
+    status, RunState or None)."""
+    batch = Batch(par=par, ca=ca, hook=hook, **shared, **rotor)
+    M = int(rotor["nmod"])
+    return _core.integrate(integrate, batch, par.shape[0], state0, stuck0, grid_steps, dt,
+                           nout=FK.O_FN + batch.zrow.shape[0], nacc=_core.NACC + FK.NX,
+                           nch=FK.NREC0 + 3 * batch.rec_nodes.shape[0] + NREC_MODULE * M,
+                           L=L, hist0=hist0, start=start, keep_state=keep_state,
+                           drive=par[:, [FK.P_TH0, FK.P_RAMP]])

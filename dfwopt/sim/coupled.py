@@ -1,0 +1,342 @@
+"""The flywheel rotors on their magnetic bearings inside the FEM BHA, batched (docs/theory/coupled.md).
+
+One model joins the two halves that :mod:`dfwopt.sim.fem` (the BHA or drillstring of Timoshenko
+elements, its bit, wellbore contact and unbalance) and :mod:`dfwopt.sim.levitation` (a rigid or
+flexible rotor on its 5-axis AMB loop, seed sec 2.3 and 5.4) simulate apart. Each
+:class:`RotorModule` hangs at a height in the collar (its rotor's centre of mass above the bit):
+
+* the **stations**: radial bearing A (above the centre of mass) and B (below it) sit at nodes of
+  the FEM mesh (:func:`station_depths`, passed to the mesh as ``FEMSpec.station_depths``); the
+  axial bearing reads the collar's u_z at B's node. The loop's stator displacement ``u`` of
+  axis ``j`` is the collar's displacement at that station, so the relative displacement the
+  sensors and the air gaps see is the rotor's minus the collar's *there*: the collar's tilt and
+  bending between A and B are in it. (The loop's sensors read the stator at their actuator's
+  station, as :func:`dfwopt.models.rotor.loop.closed_loop` assumes: the few centimetres between
+  a sensor and its actuator bend the collar by nothing measurable.)
+* the **forces** act both ways: the bearing force on the rotor (coil current and the gap's
+  negative stiffness, :func:`~dfwopt.models.rotor.loop.closed_loop`'s ``force`` output) acts on
+  the collar's station nodes with the opposite sign.
+* the **rotor** is the loop's own model: rigid or the modally reduced flexible rotor (its
+  bending modes above ``FlexibleRotor.cutoff_hz`` reduced away), gyroscopics at the spin
+  speed, unbalance, cross-coupled stiffness, sensor noise, amplifier saturation and the current
+  limit; the rotor's weight is carried by the bias of the axial bearing and left out, as in
+  sec 5.4.
+
+Frames. The FEM's x, y are inertial and so are the loop's axes (the seed models the bearings in
+the inertial frame too; their rotation with the collar at drilling speed, 3 Hz against the
+loop's bandwidth of hundreds of Hz, is left out, as in :mod:`dfwopt.sim.levitation`); the rotor
+spins in the sense of the drilling rotation.
+
+Time stepping (:mod:`dfwopt.sim._coupled_kernels`). The FEM string takes its RK4 steps of
+:func:`dfwopt.sim.fem.default_step`; after each, every rotor loop takes ``substeps`` exact
+steps (:mod:`dfwopt.sim._rotor_kernels`: the unbalance exact, the collar's motion a
+first-order hold, saturation held per sub-step) and the mean bearing force of those sub-steps
+acts on the collar over the next step. The loop's electronics (microsecond time constants) and
+the rotor's kept bending modes therefore cost nothing in the FEM's step; the sub-step is there
+to resolve the spin period for the amplifier's saturation and the peaks (``rotor_step``,
+default :data:`DEFAULT_ROTOR_STEP`, an eighth of the 500 Hz spin period or less).
+
+``forces=False`` leaves the collar without the bearing forces: the BHA then runs exactly as
+:func:`dfwopt.sim.fem.simulate` (a test, to 1e-9), and each rotor exactly as
+:func:`dfwopt.sim.levitation.simulate` on the collar's recorded station motion (a test).
+``collar="rigid"`` feeds both bearings of a module the translation of the node nearest its
+centre of mass (no tilt, no bending): the lumped model's view, on the same run, which is how the
+report says what the collar's tilt and bending add.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dfwopt.models.rotor.loop import AxisParams, closed_loop
+from dfwopt.sim import _coupled_kernels as CK
+from dfwopt.sim import fem as fem_sim
+from dfwopt.sim.levitation import discretise, initial_state, noise_scale, unbalance_increment
+
+__all__ = ["RotorModule", "CoupledResult", "station_depths", "simulate", "DEFAULT_ROTOR_STEP",
+           "COLLARS"]
+
+#: Default longest sub-step of the rotor loops [s]: 16 per period of a 30,000 rpm spin
+DEFAULT_ROTOR_STEP = 1.25e-4
+COLLARS = ("fem", "rigid")
+
+
+@dataclass(frozen=True)
+class RotorModule:
+    """One flywheel rotor on its 5-axis AMB loop at a height in the BHA (SI).
+
+    Attributes
+    ----------
+    rotor : FlywheelRotor or FlexibleRotor
+    depth : float
+        Height of the rotor's centre of mass above the bit [m].
+    radial, axial : AxisParams
+        The loop's axes (:func:`dfwopt.models.rotor.loop.axis_params`).
+    spin : float
+        [rad/s]. eccentricity : float, mass-unbalance eccentricity [m].
+    v_sat, i_sat : float
+        Amplifier voltage [V] and coil-current [A] limits.
+    cross_coupled_stiffness : float
+        [N/m] per radial bearing. noise_rms : float, RMS sensor noise [V] at the sensor output.
+    """
+
+    rotor: object
+    depth: float
+    radial: AxisParams
+    axial: AxisParams
+    spin: float
+    eccentricity: float = 0.0
+    v_sat: float = math.inf
+    i_sat: float = math.inf
+    cross_coupled_stiffness: float = 0.0
+    noise_rms: float = 0.0
+
+    def __post_init__(self):
+        for name in ("depth", "spin", "eccentricity", "cross_coupled_stiffness", "noise_rms"):
+            v = getattr(self, name)
+            if not math.isfinite(v):
+                raise ValueError(f"RotorModule.{name}: must be finite, got {v!r}")
+        if self.depth < 0 or self.eccentricity < 0 or self.noise_rms < 0:
+            raise ValueError("RotorModule: depth, eccentricity and noise_rms must be >= 0")
+        if not (self.v_sat > 0 and self.i_sat > 0):
+            raise ValueError("RotorModule: v_sat and i_sat must be > 0")
+
+    def bearing_offsets(self) -> tuple[float, float]:
+        """Axial positions of radial bearings A (> 0) and B (< 0) from the centre of mass [m]."""
+        r = self.rotor.rigid() if hasattr(self.rotor, "rigid") else self.rotor
+        return float(r.bearing_a_position), float(r.bearing_b_position)
+
+    def stations(self) -> tuple[float, float]:
+        """Heights of bearings A and B above the bit [m]."""
+        a, b = self.bearing_offsets()
+        if self.depth + b < 0:
+            raise ValueError(f"RotorModule.depth: bearing B would sit {-(self.depth + b):.3g} m "
+                             "below the bit")
+        return self.depth + a, self.depth + b
+
+
+def station_depths(modules) -> tuple[float, ...]:
+    """The heights above the bit [m] that the FEM mesh needs as nodes: every module's bearing
+    stations and its centre of mass (``FEMSpec.station_depths``)."""
+    out = []
+    for m in modules:
+        out += [*m.stations(), m.depth]
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class CoupledResult:
+    """The FEM string's result and the rotors' (P runs, M modules).
+
+    ``fem`` is a :class:`dfwopt.sim.fem.FEMSimResult` (its histories and metrics); ``y_rel`` and
+    ``current`` (P, M, T, 5) the recorded relative displacement at the actuators [m] and the
+    coil currents [A] per axis ``[xA, yA, xB, yB, z]``; peaks over every sub-step of the run:
+    ``peak_relative_displacement_m`` (P, M, 5), ``peak_orbit_m`` (P, M, 2) (radius at A, B),
+    ``peak_current_a``, ``peak_voltage_v``, ``peak_voltage_demand_v`` (P, M, 5);
+    ``saturation_time_s`` (P, M); ``touchdown_time_s`` (P, M), NaN where the rotor never passed
+    ``stop_at``. ``rotor_step`` [s] the loops' sub-step, ``substeps`` per FEM step."""
+
+    fem: fem_sim.FEMSimResult
+    y_rel: np.ndarray
+    current: np.ndarray
+    peak_relative_displacement_m: np.ndarray
+    peak_orbit_m: np.ndarray
+    peak_current_a: np.ndarray
+    peak_voltage_v: np.ndarray
+    peak_voltage_demand_v: np.ndarray
+    saturation_time_s: np.ndarray
+    touchdown_time_s: np.ndarray
+    rotor_step: float
+    substeps: int
+    collar: str
+    forces: bool
+    meta: dict = field(default_factory=dict)
+
+    def metrics(self, run: int = 0, module: int = 0) -> dict:
+        """The levitation metrics of one rotor (the keys of
+        :meth:`dfwopt.sim.levitation.LevitationRun.metrics`)."""
+        p, q = run, module
+        orb, rel = self.peak_orbit_m[p, q], self.peak_relative_displacement_m[p, q]
+        return {"peak_relative_displacement_a_m": float(orb[0]),
+                "peak_relative_displacement_b_m": float(orb[1]),
+                "peak_relative_displacement_axial_m": float(rel[4]),
+                "peak_relative_displacement_m": float(max(orb.max(), rel[4])),
+                "peak_current_a": float(self.peak_current_a[p, q].max()),
+                "peak_voltage_v": float(self.peak_voltage_v[p, q].max()),
+                "peak_voltage_demand_v": float(self.peak_voltage_demand_v[p, q].max()),
+                "saturation_time_s": float(self.saturation_time_s[p, q]),
+                "simulated_time_s": float(self.fem.t[-1]) if self.fem.t.size else 0.0,
+                "diverged": bool(self.fem.diverged[p]),
+                "touchdown": bool(np.isfinite(self.touchdown_time_s[p, q]))}
+
+
+def _module_nodes(model, modules, collar):
+    """``st_x (M, 2)`` lateral nodes of A and B, ``st_z (M,)`` the axial node (B's)."""
+    st_x = np.zeros((len(modules), 2), np.int64)
+    st_z = np.zeros(len(modules), np.int64)
+    for q, m in enumerate(modules):
+        a, b = m.stations()
+        na, nb = model.node_at(a), model.node_at(b)
+        for h, n in ((a, na), (b, nb)):
+            if abs(model.node_depths[n] - h) > 1e-6:
+                raise ValueError(f"modules[{q}]: no node at the bearing station {h:.4g} m; "
+                                 "build the FEM with FEMSpec.station_depths = "
+                                 "coupled.station_depths(modules)")
+        if collar == "rigid":
+            na = nb = model.node_at(m.depth)
+        st_x[q] = (na, nb)
+        st_z[q] = nb
+    return st_x, st_z
+
+
+def _loop_arrays(modules, P, h_r, settings):
+    """The modules' discretised loops per run ``(P, M, ...)``; ``settings[p][q]`` overrides
+    ``(radial, axial, cross_coupled_stiffness, noise_rms)`` of module q in run p (None: the
+    module's)."""
+    M = len(modules)
+    loops = {}
+    per = []
+    for p in range(P):
+        row = []
+        for q, m in enumerate(modules):
+            s = settings[p][q] if settings is not None else None
+            rad, ax, xcc, nrms = s if s is not None else (m.radial, m.axial,
+                                                          m.cross_coupled_stiffness, m.noise_rms)
+            key = (q, id(rad), id(ax), float(xcc))
+            if key not in loops:
+                loop = closed_loop(m.rotor, rad, ax, m.spin, xcc)
+                disc = discretise(loop, h_r)
+                loops[key] = (loop, disc, unbalance_increment(loop, disc, m.rotor, m.spin,
+                                                              m.eccentricity))
+            row.append((loops[key], noise_scale(rad, ax, h_r, nrms) if nrms > 0
+                        else np.zeros(5)))
+        per.append(row)
+    n = per[0][0][0][0].n if M else 0
+    if any(r[q][0][0].n != n for r in per for q in range(M)):
+        raise ValueError("modules: every run's loops must have the same number of states")
+
+    def stack(f, shape):
+        out = np.zeros((P, M) + shape)
+        for p in range(P):
+            for q in range(M):
+                out[p, q] = f(*per[p][q])
+        return out
+    arr = dict(
+        Phi=stack(lambda L, ns: L[1].Phi, (n, n)), G0=stack(lambda L, ns: L[1].G0[:, :5], (n, 5)),
+        G1=stack(lambda L, ns: L[1].G1[:, :5], (n, 5)), Gn=stack(lambda L, ns: L[1].Gn, (n, 5)),
+        Gd=stack(lambda L, ns: L[1].Gd, (n, 5)), Yr=stack(lambda L, ns: L[2][0], (n,)),
+        Yi=stack(lambda L, ns: L[2][1], (n,)),
+        Cvpa=stack(lambda L, ns: L[0].C["v_pa"], (5, n)),
+        Dvpa=stack(lambda L, ns: np.diag(L[0].d("v_pa", "n")), (5,)),
+        Cy=stack(lambda L, ns: L[0].C["y_rel"], (5, n)),
+        Cf=stack(lambda L, ns: L[0].C["force"], (5, n)),
+        Dfu=stack(lambda L, ns: L[0].d("force", "u"), (5, 5)),
+        nscale=stack(lambda L, ns: ns, (5,)))
+    icur = np.array([per[0][q][0][0].current_index for q in range(M)], np.int64).reshape(M, 5)
+    return arr, icur, [[per[p][q][0][0] for q in range(M)] for p in range(P)], n
+
+
+def simulate(sm: fem_sim.SimModel, bit, speed_rad_s, *, modules, forces: bool = True,
+             collar: str = "fem", rotor_step: float = DEFAULT_ROTOR_STEP,
+             module_settings=None, seed=0, stop_at: float = 3.5e-3,
+             **fem_kwargs) -> CoupledResult:
+    """Simulate P runs of the FEM string with the rotor ``modules`` inside it (module
+    docstring).
+
+    Parameters
+    ----------
+    sm : SimModel
+        :func:`dfwopt.sim.fem.prepare` of a FEM model meshed with nodes at
+        :func:`station_depths` ``(modules)``.
+    bit, speed_rad_s, fem_kwargs
+        As :func:`dfwopt.sim.fem.simulate` (``lateral``, ``t_end``, ``initial``, kicks, ...).
+    modules : sequence of RotorModule
+    forces : bool
+        The bearing forces act on the collar (False: one way, the collar drives the rotors).
+    collar : {"fem", "rigid"}
+        The stations' motion: the FEM's at A and B, or both the translation of the node at the
+        module's centre of mass.
+    rotor_step : float
+        Longest sub-step of the rotor loops [s]: ``ceil(dt / rotor_step)`` per FEM step.
+    module_settings : sequence, optional
+        Per run, per module ``(radial, axial, cross_coupled_stiffness, noise_rms)`` or None:
+        runs of other gains or disturbances in one batch (same loop sizes).
+    seed : int or (P,) ints
+        Sensor-noise seeds per run.
+    stop_at : float
+        Relative displacement [m] counted as a touchdown: that rotor is on its catcher
+        bearings and leaves the loop (its peaks are those up to the touchdown, its force on the
+        collar stops); the string runs on.
+    """
+    modules = tuple(modules)
+    if collar not in COLLARS:
+        raise ValueError(f"collar: must be one of {COLLARS}, got {collar!r}")
+    if not (rotor_step > 0 and math.isfinite(rotor_step)):
+        raise ValueError(f"rotor_step: must be a positive time [s], got {rotor_step!r}")
+    M = len(modules)
+    st = fem_sim.setup(sm, bit, speed_rad_s, extra_channels=CK.NREC_MODULE * M, **fem_kwargs)
+    P = st.inp.P
+    if module_settings is not None and (len(module_settings) != P or
+                                        any(len(r) != M for r in module_settings)):
+        raise ValueError(f"module_settings: {P} runs of {M} modules expected")
+    msub = max(1, int(math.ceil(st.dt / rotor_step - 1e-9)))
+    h_r = st.dt / msub
+    arr, icur, loops, n = _loop_arrays(modules, P, h_r, module_settings)
+    st_x, st_z = _module_nodes(sm.model, modules, collar)
+    nsf = st.s0.shape[1]
+    blk = n + CK.NB
+    s0 = np.zeros((P, nsf + M * blk))
+    s0[:, :nsf] = st.s0
+    u0 = np.zeros((P, M, 5))
+    du0 = np.zeros((P, M, 5))
+    for p in range(P):
+        for q in range(M):
+            _station_motion(sm, st.s0[p], st_x[q], st_z[q], u0[p, q], du0[p, q])
+            o = nsf + q * blk
+            s0[p, o:o + n] = initial_state(loops[p][q], modules[q].rotor, modules[q].spin,
+                                           modules[q].eccentricity, u0[p, q], du0[p, q])
+            s0[p, o + n + CK.B_U:o + n + CK.B_U + 5] = u0[p, q]
+            s0[p, o + n + CK.B_TTD] = -1.0
+    seeds = np.broadcast_to(np.asarray(seed, np.int64), (P,)).copy()
+    rotor = dict(arr, spin=np.tile([m.spin for m in modules], (P, 1)).reshape(P, M),
+                 vsat=np.tile([m.v_sat for m in modules], (P, 1)).reshape(P, M),
+                 isat=np.tile([m.i_sat for m in modules], (P, 1)).reshape(P, M), icur=icur,
+                 st_x=st_x, st_z=st_z, seed=seeds, scratch=np.zeros((P, 35 + n)), nmod=M,
+                 nloop=n, msub=msub, cforce=1.0 if forces else 0.0, stop_at=float(stop_at),
+                 nsf=nsf)
+    rec, acc, status, final = CK.simulate_batch(
+        st.par, s0, st.stuck0, st.dt, st.grid_steps, st.ring, st.shared, st.ca, st.hook,
+        rotor, hist0=st.hist0)
+    nchF = CK.FK.NREC0 + 3 * st.nodes.size
+    res = fem_sim._result(rec[:, :nchF], acc, status, st.grid, st.dt, st.nodes, st.inp)
+    R = rec[:, nchF:].reshape(P, M, CK.NREC_MODULE, -1) if M else np.zeros((P, 0, 10, 0))
+    B = final.state[:, nsf:].reshape(P, M, blk)[:, :, n:]
+    ttd = B[:, :, CK.B_TTD]
+    return CoupledResult(
+        fem=res, y_rel=np.moveaxis(R[:, :, :5], 2, 3), current=np.moveaxis(R[:, :, 5:], 2, 3),
+        peak_relative_displacement_m=B[:, :, CK.B_PREL:CK.B_PREL + 5].copy(),
+        peak_orbit_m=B[:, :, CK.B_PORB:CK.B_PORB + 2].copy(),
+        peak_current_a=B[:, :, CK.B_PI:CK.B_PI + 5].copy(),
+        peak_voltage_v=B[:, :, CK.B_PVPA:CK.B_PVPA + 5].copy(),
+        peak_voltage_demand_v=B[:, :, CK.B_PVDEM:CK.B_PVDEM + 5].copy(),
+        saturation_time_s=B[:, :, CK.B_NSAT] * h_r,
+        touchdown_time_s=np.where(ttd >= 0, ttd, np.nan), rotor_step=h_r, substeps=msub,
+        collar=collar, forces=bool(forces),
+        meta={"loop_states": n, "dt_s": st.dt, "station_nodes": st_x.tolist(),
+              "axial_nodes": st_z.tolist()})
+
+
+def _station_motion(sm, s, nodes_ab, node_z, u, du):
+    """The collar's displacement ``u`` and velocity ``du`` at a module's stations (5,) from
+    a FEM state ``s``."""
+    rA, rL = sm.rA, s.shape[0] // 2 - sm.rA
+    for b, n in enumerate(nodes_ab):
+        if rL:
+            u[2 * b] = sm.xrow[n] @ s[2 * rA:2 * rA + rL]
+            u[2 * b + 1] = sm.yrow[n] @ s[2 * rA:2 * rA + rL]
+            du[2 * b] = sm.xrow[n] @ s[2 * rA + rL:]
+            du[2 * b + 1] = sm.yrow[n] @ s[2 * rA + rL:]
+    u[4] = sm.zrow[node_z] @ s[:rA]
+    du[4] = sm.zrow[node_z] @ s[rA:2 * rA]
