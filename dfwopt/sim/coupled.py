@@ -234,7 +234,8 @@ def _loop_arrays(modules, P, h_r, settings):
         Cf=stack(lambda L, ns: L[0].C["force"], (5, n)),
         Dfu=stack(lambda L, ns: L[0].d("force", "u"), (5, 5)),
         nscale=stack(lambda L, ns: ns, (5,)))
-    icur = np.array([per[0][q][0][0].current_index for q in range(M)], np.int64).reshape(M, 5)
+    icur = np.array([per[0][q][0][0].current_index for q in range(M)],
+                    np.int64).reshape(M, 5)
     return arr, icur, [[per[p][q][0][0] for q in range(M)] for p in range(P)], n
 
 
