@@ -67,12 +67,20 @@ call per initial condition (steady, start-up). What maps how:
 * ``tag_bottom``: NOT on the FEM yet (fem_sim has no off-bottom start: the string hanging from
   the hook with the bit spinning clear of the rock); every such run is reported as a failed
   check naming the reason, never skipped;
-* APMD proof masses (:class:`~dfwopt.sim.lumped.ProofMasses` with a loop): NOT on the FEM
-  yet (fem_sim has no actuator states); reported the same way.
+* APMD modules: a candidate that is a tuple of :class:`dfwopt.sim.coupled.RotorModule` (each
+  module's rotor on its 5-axis AMB loop at its height in the collar) runs on
+  :func:`dfwopt.sim.coupled.simulate` (bearing forces on the collar, lateral off), its model
+  meshed with nodes at the modules' stations; the rotors start levitated at rest relative to
+  the collar (the kick is the collar's: the FEM has no sprung mass to kick the other way), a
+  rotor passing ``touchdown_at`` is on its catcher bearings. :class:`FEMRuns` then carries the
+  rotors' axial peaks (max over the modules). :class:`~dfwopt.sim.lumped.ProofMasses` (the
+  lumped model's linear actuator, no rotor, no place) are NOT on the FEM: reported the same
+  way as ``tag_bottom``.
 
 The metrics are fem_sim's in the lumped layout: the axial velocity amplitude and growth of the
-string's centre of mass (proof masses included; the lumped model's collar), the bit's speed for
-stick-slip; the simulated time follows the lumped linear abscissa of each candidate.
+string's centre of mass (PPMD attachments included, APMD rotors not: the lumped model's
+collar), the bit's speed for stick-slip; the simulated time follows the lumped linear abscissa
+of each candidate.
 """
 from __future__ import annotations
 
@@ -369,6 +377,17 @@ class FEMRuns:
     bit_velocity_growth: np.ndarray
     dt: np.ndarray
     attachment_depth_m: float | None
+    #: rotor-module candidates (NaN elsewhere), per run, max over the modules: the axial
+    #: relative displacement [m], coil current [A] and amplifier voltage demand [V], the
+    #: radial orbit [m] (A and B), the saturated time [s] (any axis); the earliest touchdown
+    #: [s] (NaN: none) and how many modules touched down
+    peak_axial_displacement_m: np.ndarray | None = None
+    peak_axial_current_a: np.ndarray | None = None
+    peak_axial_voltage_demand_v: np.ndarray | None = None
+    peak_orbit_m: np.ndarray | None = None
+    saturation_time_s: np.ndarray | None = None
+    touchdown_time_s: np.ndarray | None = None
+    touchdown_count: np.ndarray | None = None
 
     def status_text(self, i: int) -> str:
         from dfwopt.sim.fem import FEMSimResult
@@ -401,9 +420,37 @@ def _fem_unsupported(sc) -> str | None:
     return None
 
 
-def _run_fem(drilling, bha, bit, cands, ops, scen, t_end, window, dt, per_run):
+def _is_modules(c) -> bool:
+    """Whether a candidate is a tuple of :class:`dfwopt.sim.coupled.RotorModule`."""
+    from dfwopt.sim.coupled import RotorModule
+    return isinstance(c, tuple) and len(c) > 0 and all(isinstance(m, RotorModule) for m in c)
+
+
+_ROTOR_PEAKS = ("peak_axial_displacement_m", "peak_axial_current_a",
+                "peak_axial_voltage_demand_v", "peak_orbit_m", "saturation_time_s",
+                "touchdown_time_s", "touchdown_count")
+
+
+def _rotor_peaks(r) -> dict:
+    """Per run of a :class:`dfwopt.sim.coupled.CoupledResult`, the :class:`FEMRuns` rotor
+    fields (max over the modules)."""
+    ttd = r.touchdown_time_s
+    return {"peak_axial_displacement_m": r.peak_relative_displacement_m[..., 4].max(axis=1),
+            "peak_axial_current_a": r.peak_current_a[..., 4].max(axis=1),
+            "peak_axial_voltage_demand_v": r.peak_voltage_demand_v[..., 4].max(axis=1),
+            "peak_orbit_m": r.peak_orbit_m.max(axis=(1, 2)),
+            "saturation_time_s": r.saturation_time_s.max(axis=1),
+            "touchdown_time_s": np.where(np.isfinite(ttd).any(axis=1),
+                                         np.nanmin(np.where(np.isfinite(ttd), ttd, np.inf),
+                                                   axis=1), np.nan),
+            "touchdown_count": np.isfinite(ttd).sum(axis=1).astype(float)}
+
+
+def _run_fem(drilling, bha, bit, cands, ops, scen, t_end, window, dt, per_run,
+             touchdown_at=None):
     """The FEM branch of :func:`run_scenarios` (module docstring)."""
     from dfwopt.models.fem import assembly as F
+    from dfwopt.sim import coupled
     from dfwopt.sim import fem as fem_sim
     from dfwopt.models.drilling import fem_model
     C, O, S = len(cands), len(ops), len(scen)
@@ -415,6 +462,8 @@ def _run_fem(drilling, bha, bit, cands, ops, scen, t_end, window, dt, per_run):
     status = -np.ones(n, np.int64)
     bamp, bgrow, dts = nacc.copy(), nacc.copy(), np.full(n, np.nan)
     pm = any(isinstance(c, ProofMasses) for c in cands)
+    rm = any(_is_modules(c) for c in cands)
+    peaks = {k: np.full(n, np.nan) for k in _ROTOR_PEAKS} if rm else None
     base = fem_model(drilling)
     depth = fem_ppmd_depth(drilling, base)
     fcut = drilling.fem.cutoff
@@ -422,11 +471,16 @@ def _run_fem(drilling, bha, bit, cands, ops, scen, t_end, window, dt, per_run):
         idx_c = np.arange(c * O * S, (c + 1) * O * S)
         if pm:
             for i in idx_c:
-                unsupported[int(i)] = ("APMD proof masses need actuator states (the levitation "
-                                       "loop) that fem_sim does not have yet")
+                unsupported[int(i)] = ("APMD proof masses need actuator states: pass each "
+                                       "candidate as a tuple of coupled.RotorModule (the "
+                                       "modules' rotors, loops and heights)")
             continue
-        model = base if cand is None else fem_model(
-            drilling, (F.Attachment.from_ppmd(depth, cand),))
+        mods = cand if _is_modules(cand) else None
+        if mods is not None:
+            model = fem_model(drilling, (), station_depths=coupled.station_depths(mods))
+        else:
+            model = base if cand is None else fem_model(
+                drilling, (F.Attachment.from_ppmd(depth, cand),))
         sm = fem_sim.prepare(model, cutoff_hz=fcut, lateral=False)
         groups: dict[str, list[int]] = {}
         for i in idx_c:
@@ -455,7 +509,15 @@ def _run_fem(drilling, bha, bit, cands, ops, scen, t_end, window, dt, per_run):
                           depth_of_cut_step=a("depth_of_cut_step"),
                           prior_formation_stiffness=a("prior_formation_stiffness"),
                           prior_static_load=a("prior_static_load"))
-            r = fem_sim.simulate(sm, bit, w, **kw)
+            if mods is not None:
+                rc = coupled.simulate(sm, bit, w, modules=mods, forces=True,
+                                      **({} if touchdown_at is None else
+                                         {"stop_at": float(touchdown_at)}), **kw)
+                for k, v in _rotor_peaks(rc).items():
+                    peaks[k][idx] = v
+                r = rc.fem
+            else:
+                r = fem_sim.simulate(sm, bit, w, **kw)
             for k in cols:
                 cols[k][idx] = getattr(r.metrics, k)
             diverged[idx] = r.diverged
@@ -465,7 +527,8 @@ def _run_fem(drilling, bha, bit, cands, ops, scen, t_end, window, dt, per_run):
             dts[idx] = r.dt
     metrics = Metrics(window_s=float(window), **cols)
     res = FEMRuns(metrics, diverged, status, bamp, bgrow, dts,
-                  None if all(c is None for c in cands) or pm else depth)
+                  None if all(c is None or _is_modules(c) for c in cands) or pm else depth,
+                  **(peaks or {}))
     return res, unsupported
 
 
@@ -506,7 +569,8 @@ def linear_abscissa(bha: BHA, bit: PDCBit | RollerConeBit, candidates, operating
     factory, :func:`dfwopt.models.lumped.linear.abscissa`); None where there is no linear model
     here (roller cone, proof masses, shock absorber, lateral)."""
     from dfwopt.models.lumped import linear
-    if not isinstance(bit, PDCBit) or any(isinstance(c, ProofMasses) for c in candidates) or \
+    if not isinstance(bit, PDCBit) or any(isinstance(c, ProofMasses) or _is_modules(c)
+                                          for c in candidates) or \
             any(attachments.get(k) for k in ("shock_absorber", "proof_masses", "lateral")):
         return [None] * len(candidates)
     pts = np.asarray(operating_points, float).reshape(-1, 2)
@@ -523,7 +587,8 @@ def run_scenarios(bha: BHA, bit: PDCBit | RollerConeBit,
                   default: Scenarios = DEFAULT_SCENARIOS,
                   abscissa: Sequence[float | None] | None = None, t_end: float | None = None,
                   time_scale: float = 1.0, dt: float | None = None, record: bool = False,
-                  record_dt: float | None = None, drilling=None, **attachments) -> ScenarioRuns:
+                  record_dt: float | None = None, drilling=None,
+                  touchdown_at: float | None = None, **attachments) -> ScenarioRuns:
     """Simulate every candidate at every operating point under every scenario of ``spec``
     (its ``scenarios`` or ``default``) in one batched call of :func:`simulate`.
 
@@ -532,7 +597,10 @@ def run_scenarios(bha: BHA, bit: PDCBit | RollerConeBit,
     factory where it has a model of the candidate. ``t_end`` overrides the duration;
     ``time_scale`` scales it (0.5: a smoke run, not a verification a design should rest on).
     Candidates are all PPMD/None, or all :class:`ProofMasses` (the APMD stage: stacked into one
-    batch, fewer modules padded with inert ones).
+    batch, fewer modules padded with inert ones), or, on a FEM ``drilling`` only, all tuples of
+    :class:`dfwopt.sim.coupled.RotorModule` (the APMD stage's modules in the collar; a rotor
+    whose relative displacement passes ``touchdown_at`` [m] is on its catcher bearings,
+    default :func:`dfwopt.sim.coupled.simulate`'s).
 
     ``drilling``: the problem's :class:`~dfwopt.models.drilling.Drilling`; when its
     ``model`` is a FEM the runs go to the FEM simulator (module docstring; ``attachments``
@@ -569,6 +637,12 @@ def run_scenarios(bha: BHA, bit: PDCBit | RollerConeBit,
     pm = all(isinstance(c, ProofMasses) for c in cands)
     if not pm and any(isinstance(c, ProofMasses) for c in cands):
         raise ValueError("candidates: either all ProofMasses (APMD) or all PPMD/None")
+    rm = [_is_modules(c) for c in cands]
+    if any(rm) and not all(rm):
+        raise ValueError("candidates: either all tuples of RotorModule (APMD on a FEM) or none")
+    if any(rm) and (drilling is None or drilling.model == "lumped"):
+        raise ValueError("candidates: tuples of RotorModule run on a FEM drilling model only "
+                         "(the lumped model's modules are ProofMasses)")
     per_run: dict[str, list] = {}
     speeds, kcs, ppmds = np.empty(C * O * S), np.empty(C * O * S), []
     keys = ("initial", "perturbation_m_per_s", "sprung_kick_m_per_s", "rotary_kick_rad_per_s",
@@ -603,7 +677,8 @@ def run_scenarios(bha: BHA, bit: PDCBit | RollerConeBit,
             raise ValueError(f"record: histories are not kept on the FEM verification (model "
                              f"= {drilling.model!r}); simulate with fem_sim for them")
         per_run["ramp"] = ramps.pop() if ramps else 2.0
-        res, unsup = _run_fem(drilling, bha, bit, cands, ops, scen, t_end, window, dt, per_run)
+        res, unsup = _run_fem(drilling, bha, bit, cands, ops, scen, t_end, window, dt, per_run,
+                              touchdown_at)
         return ScenarioRuns(res, scen, ops, C, float(t_end), abscissa, model=drilling.model,
                             unsupported=unsup,
                             has_ppmd=tuple(isinstance(c, PPMD) for c in cands))
