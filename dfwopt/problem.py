@@ -129,13 +129,8 @@ def parse_problem(data: dict, file: str = "<input>", name: str | None = None) ->
         raise ProblemError(file, "sizing", "missing required section")
     built = {k: build(cls, data.get(k, {}) if k in ("problem", "drilling") else data[k], file, k)
              for k, cls in sections.items() if k in data or k in ("problem", "drilling")}
-    if built.get("apmd") is not None and built["drilling"].model != "lumped":
-        # the FEM simulator has no actuator states for the modules' AMB loops yet: say so
-        # instead of verifying the APMD on the lumped model behind the user's back
-        raise ProblemError(file, "drilling.model",
-                           f"{built['drilling'].model!r} cannot verify the [apmd] stage (the FEM "
-                           "simulator has no states for the modules' magnetic-bearing loops); "
-                           "use model = 'lumped' with [apmd]")
+    from .apmd.spec import check_with_drilling
+    check_with_drilling(built.get("apmd"), built["drilling"], file)
     from .catcher.spec import check_with_amb
     check_with_amb(built.get("catcher"), built.get("amb"), file)
     return Problem(name=name or Path(file).stem, path=str(file), meta=built["problem"],

@@ -177,3 +177,130 @@ def test_summary_says_what_the_verdict_rests_on_and_how_many_pass():
     (label, text), = summary_lines(res)
     assert label == "rests on" and "lumped BHA model" in text
     assert "at 170 rpm and 25.0 MN/m: 1 of 2 candidates pass" in text
+
+
+# ----------------------------------------------------------------------------- the FEM
+def _fem_copy(tmp_path, **apmd_keys):
+    """The shipped apmd_light_bha with ``[drilling] model = "fem_bha"`` (and ``[apmd]`` keys)
+    as a file in tmp_path."""
+    import re
+    from dfwopt.problem import shipped_problems
+    text = shipped_problems()["apmd_light_bha"].read_text()
+    text = text.replace('bit = "pdc"\n', 'bit = "pdc"\nmodel = "fem_bha"\n', 1)
+    for k, v in apmd_keys.items():         # [apmd] is the file's last table
+        line = f"{k} = {v!r}".replace("'", '"').replace("False", "false")
+        text, n = re.subn(rf"^{k} = .*$", line, text, flags=re.M)
+        text += "" if n else f"\n{line}\n"
+    f = tmp_path / "apmd_fem.toml"
+    f.write_text(text)
+    return f
+
+
+@pytest.mark.parametrize("keys, key, words", [
+    ({"module_depth": "5 m"}, "apmd.module_depth", "above the BHA's top at 3.638 m"),
+    ({"module_depth": "0.3 m"}, "apmd.module_depth", "0.271 m below the bit"),
+    ({"module_spacing": "0.4 m"}, "apmd.module_spacing", "7 fit"),
+])
+def test_modules_outside_the_fem_bha_are_exit_2_naming_the_key(tmp_path, capsys, keys, key,
+                                                                 words):
+    # the light BHA's FEM is the lumped-equivalent collar: 8.5 t, 415 kg m^2, 3 in bore ->
+    # 0.620 m OD, 3.638 m long; the seed rotor's bearings sit 0.5706 m from its centre of mass
+    from dfwopt.cli import main
+    f = _fem_copy(tmp_path, **keys)
+    assert main(["solve", str(f), "--out", str(tmp_path / "o"), "--quick"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith(f"error: {f}: {key}: ") and words in err
+
+
+def test_the_problem_files_module_places_reach_the_fem_mesh(tmp_path):
+    from dfwopt.problem import load_problem
+    from dfwopt.apmd.verification import rotor_modules
+    from dfwopt.sim import coupled
+    p = load_problem(_fem_copy(tmp_path, module_depth="0.7 m", module_spacing="0.25 m"))
+    assert p.drilling.model == "fem_bha"
+    gp, gd = apmd.gains_for(AMB, 132.0, 75.0, 0.3)
+    cand = apmd.APMDCandidate("t", 9, gp, gd, 132.0, -1.0, "test", apmd.module_loop(AMB, gp, gd))
+    mods = rotor_modules(p.apmd, p.amb or AMB, cand)
+    assert [m.depth for m in mods] == pytest.approx([0.7 + 0.25 * q for q in range(9)])
+    r = mods[0].rotor                       # the seed rotor's geometry at the module mass
+    assert (r.mass, r.length, r.bearing_a_position) == pytest.approx((132.0, 1.34112, 0.57056))
+    assert r.polar_inertia == pytest.approx(132.0 * (0.08763**2 + 0.06223**2) / 2)
+    assert mods[3].axial.gp == gp and mods[3].radial.gp == AMB.radial.proportional_gain
+    model = p.drilling.fem_model(station_depths=coupled.station_depths(mods))
+    for m in mods:
+        for h in (*m.stations(), m.depth):
+            assert model.node_depths[model.node_at(h)] == pytest.approx(h, abs=1e-9)
+    assert max(mods[-1].stations()) < model.spec.bha_length == pytest.approx(3.638, abs=1e-3)
+    # the lumped model has no places: the same keys on it are not checked against a collar
+    lumped = load_problem("apmd_light_bha")
+    assert (lumped.apmd.module_depth, lumped.apmd.module_spacing) == (0.6, 0.3)
+
+
+def test_fem_section_shows_both_verdicts_side_by_side():
+    from dataclasses import replace
+    from dfwopt.core.document import Doc
+    from dfwopt.core.verdict import Check, Verdict
+    from dfwopt.apmd.render import fem_comparison, render_section, summary_lines, worst_check
+    res = _record((("steady", True), ("kick", True)))
+    lumped = res.verdicts
+    # on the FEM the tuned design's module touches down in the kick, the seed's still bounces
+    fem = (Verdict("apmd", "trial_7", (Check("axial_velocity_amplitude @ x", 2e-5, 1e-3,
+                                             "m_per_s", scenario="steady"),
+                                       Check("touchdown", 1.0, 0.0, "", scenario="kick"))),
+           lumped[1])
+    sim = {n: {"axial_velocity_amplitude_m_per_s": 3e-5, "peak_relative_displacement_m": 4e-4,
+               "peak_current_a": 2.0, "touchdown_count": 1} for n in ("steady", "kick")}
+    res = replace(res, model="fem_bha", verdicts=fem, lumped_verdicts=lumped, best=None,
+                  fem_metrics={"trial_7": {"simulated": sim}},
+                  fem_info={"module_depth_m": 0.6, "module_spacing_m": 0.3,
+                            "module_length_m": 1.34112, "touchdown_at_m": 3.5e-4,
+                            "wall_time_s": 12.0, "lumped_wall_time_s": 3.0})
+    assert worst_check(fem[0]) == "touchdown [kick] = 1 (limit 0)"
+    assert worst_check(lumped[0]) == "axial_velocity_amplitude [steady] = 1e-05 (limit 0.001)"
+    head, rows = fem_comparison(res)
+    assert head[4] == "fem_bha" and rows[0][:5] == ["trial_7", 7, "PASS", worst_check(lumped[0]),
+                                                    "FAIL"]
+    assert rows[0][6] == pytest.approx(1e-5 * 1e3) and rows[0][7] == pytest.approx(3e-2)
+    assert rows[0][8] == pytest.approx(0.4) and rows[1][7] == "-"
+    (label, text), = summary_lines(res)
+    assert "fem_bha model" in text and "0 of 2 candidates pass there (1 on the lumped" in text
+    doc = Doc("t")
+    render_section(doc, res, ".")
+    md = doc.to_markdown()
+    assert "shorter than a module (1.34 m), so the modules overlap" in md
+    assert "0 of 2 candidates pass on fem_bha, 1 on the lumped model" in md
+    d = res.to_dict()
+    assert d["model"] == "fem_bha" and [c["verified"] for c in d["candidates"]] == [False, False]
+    assert [c["lumped_verified"] for c in d["candidates"]] == [True, False]
+    fv = d["fem_verification"]
+    assert [c["name"] for c in fv["candidates"]] == ["trial_7", "seed_design"]
+    assert fv["candidates"][0]["verification"]["passed"] is False and fv["module_depth_m"] == 0.6
+
+
+@pytest.mark.slow
+def test_fem_copy_of_the_light_bha_verifies_on_the_coupled_model(tmp_path):
+    """`dfwopt solve` on a fem_bha copy verifies the APMD on the FEM with the modules' rotors
+    in the collar (no longer exit 2). The light BHA's FEM collar moves axially as one body
+    (first flexible axial mode far above the cut-off), so the accepted design's axial velocity
+    amplitudes on the FEM and on the lumped model agree (measured: within 1 %)."""
+    import json
+    from dfwopt.cli import main
+    f = _fem_copy(tmp_path, n_trials=60, startup_check=False)
+    out = tmp_path / "o"
+    assert main(["solve", str(f), "--out", str(out), "--quick"]) == 0
+    a = json.loads((out / "result.json").read_text())["apmd"]
+    fv = a["fem_verification"]
+    assert fv["model"] == "fem_bha" and len(fv["candidates"]) == len(a["candidates"])
+    for c, cf in zip(a["candidates"], fv["candidates"]):
+        assert cf["name"] == c["name"] and cf["verified"] == c["verified"]
+        assert cf["verification"]["note"].startswith("simulated on fem_bha")
+        assert cf["module_depths_m"] == pytest.approx([0.6 + 0.3 * q
+                                                       for q in range(c["n_modules"])])
+        assert "lumped_verified" in c
+    best = next(cf for cf in fv["candidates"] if cf["name"] == a["best"]["name"])
+    for scen in ("steady", "kick"):
+        lum = a["best"]["simulated"][scen]["axial_velocity_amplitude_m_per_s"]
+        fem = best["simulated"][scen]["axial_velocity_amplitude_m_per_s"]
+        assert fem == pytest.approx(lum, rel=0.05)
+        assert best["simulated"][scen]["touchdown_count"] == 0
+        assert best["simulated"][scen]["peak_relative_displacement_m"] < 0.35e-3

@@ -160,13 +160,16 @@ def test_mutated_problem_files_never_raise_anything_but_problem_error(mutations,
         assert e.file == "fuzz.toml" and e.key and e.reason
 
 
-def test_apmd_with_a_fem_drilling_model_is_an_input_error_not_a_silent_lumped_run(tmp_path):
-    """[apmd] verifies on the lumped model only: a FEM [drilling] model is exit 2, named."""
+def test_apmd_on_a_fem_drilling_model_checks_the_modules_fit_the_collar(tmp_path):
+    """[apmd] on a FEM [drilling] model loads when its modules fit between the bit and the
+    BHA's top; a module above the top is exit 2 naming apmd.module_depth."""
     data = tomllib.loads(shipped_problems()["apmd_light_bha"].read_text())
     data.setdefault("drilling", {})["model"] = "fem_bha"
+    assert parse_problem(data, file="apmd_fem.toml").drilling.model == "fem_bha"
+    data["apmd"]["module_depth"] = "5 m"
     with pytest.raises(ProblemError) as e:
         parse_problem(data, file="apmd_fem.toml")
-    assert e.value.key == "drilling.model" and "apmd" in e.value.reason
+    assert e.value.key == "apmd.module_depth" and "above the BHA's top" in e.value.reason
     assert e.value.exit_code == 2
 
 

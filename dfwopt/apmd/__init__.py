@@ -34,7 +34,10 @@ nonlinear drillstring simulator with the modules' loop as a linear actuator
 (:class:`dfwopt.sim.lumped.ProofMasses`; unsaturated: a pass requires the demanded
 current to stay within I_sat, so the linear actuator is exact for it), from the steady state
 and from a start-up; it passes when the vibration dies out and the relative displacement and
-coil current stay within the clearance and I_sat.
+coil current stay within the clearance and I_sat. On a FEM ``[drilling] model`` the verdicts
+that decide are the coupled FEM's (the modules' rigid rotors on their saturating 5-axis loops
+at ``[apmd] module_depth`` / ``module_spacing`` in the collar,
+:func:`~dfwopt.apmd.verification.verify_apmd_fem`), the lumped ones beside them.
 
 Layout (the same in every stage package):
 

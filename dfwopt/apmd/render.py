@@ -11,7 +11,7 @@ from dfwopt.core.units import rad_s_to_rpm
 from .figures import draw_figures
 
 __all__ = ["render_section", "summary_lines", "draw_figures", "seed_explanation",
-           "startup_explanation"]
+           "startup_explanation", "worst_check", "fem_comparison"]
 
 #: a module whose natural frequency is this many times the bounce frequency (or more) rides
 #: with the BHA like unsprung mass; this many times less and it is isolated from it
@@ -24,8 +24,77 @@ def _stability(a: float, margin: float) -> str:
     return "stable" if a <= -margin else f"stable, short of the margin -{margin:g} 1/s"
 
 
-def _simulated(res, name, label):
-    return res.metrics.get(name, {}).get("simulated", {}).get(label)
+def _simulated(res, name, label, model=None):
+    """A candidate's metrics under a scenario on ``model`` (default: the deciding model's)."""
+    return res.simulated(name, label, model)
+
+
+def worst_check(verdict) -> str:
+    """The check of ``verdict`` nearest its limit or furthest past it (value over limit; a
+    zero limit counts as passed at zero and as furthest past it otherwise), ``"metric
+    [scenario] = value (limit L)"``; the verdict's reason when it has no check."""
+    def ratio(c):
+        if not math.isfinite(c.value):
+            return math.inf
+        if c.sense != "<=":
+            return c.limit / c.value if c.value > 0 else math.inf
+        if c.limit > 0:
+            return c.value / c.limit
+        return 0.0 if c.value <= c.limit else math.inf
+    if not verdict.checks:
+        return verdict.reason
+    c = max(verdict.checks, key=ratio)
+    return (f"{c.name.split(' @')[0]} [{c.scenario}] = {c.value:.3g} (limit {c.limit:.3g})"
+            + (" diverged" if verdict.diverged else ""))
+
+
+def _peak_amplitude(res, name, model):
+    """The largest axial velocity amplitude [m/s] of a candidate over its required scenarios
+    on ``model`` (None: none simulated)."""
+    a = [m["axial_velocity_amplitude_m_per_s"] for n in res.required_scenarios
+         if (m := res.simulated(name, n, model)) is not None]
+    return max(a) if a else None
+
+
+def fem_comparison(res) -> tuple[list[str], list[list]]:
+    """The lumped and the FEM verification side by side (a FEM result): per candidate the
+    verdict and worst check of each, the largest axial velocity amplitude over the required
+    scenarios of each, and the FEM's largest axial relative displacement of a module."""
+    fem = res.model
+    rows = []
+    for c, fv, lv in zip(res.candidates, res.verdicts, res.lumped):
+        la, fa = _peak_amplitude(res, c.name, "lumped"), _peak_amplitude(res, c.name, fem)
+        rel = [m["peak_relative_displacement_m"] for n in res.required_scenarios
+               if (m := res.simulated(c.name, n, fem)) is not None]
+        rows.append([c.name, c.n_modules, "PASS" if lv.passed else "FAIL", worst_check(lv),
+                     "PASS" if fv.passed else "FAIL", worst_check(fv),
+                     la * 1e3 if la is not None else "-", fa * 1e3 if fa is not None else "-",
+                     max(rel) * 1e3 if rel else "-"])
+    head = ["candidate", "modules", "lumped", "lumped: worst check", fem, f"{fem}: worst check",
+            "lumped: axial velocity amplitude [mm/s]", f"{fem}: axial velocity amplitude [mm/s]",
+            f"{fem}: axial relative displacement [mm]"]
+    return head, rows
+
+
+def _fem_setup(res) -> str:
+    """Where the modules sit in the FEM and what differs from the lumped runs (a FEM result)."""
+    i = res.fem_info
+    pitch, length = i["module_spacing_m"], i["module_length_m"]
+    text = (f"The verdicts that decide are the {res.model} model's: each candidate's modules "
+            f"are rigid rotors of the seed rotor's geometry at the module mass on their 5-axis "
+            f"magnetic bearings in the collar (the candidate's axial gains, the [amb] radial "
+            f"loop, {i['touchdown_at_m'] * 1e3:.3g} mm of relative displacement counted as a "
+            f"touchdown), the lowest rotor's centre of mass {i['module_depth_m']:.3g} m above "
+            f"the bit and the others every {pitch:.3g} m above it")
+    if pitch < length:
+        text += (f"; that pitch is shorter than a module ({length:.3g} m), so the modules "
+                 "overlap: the FEM places their bearing stations, not a buildable stack")
+    n_l, n_f = sum(v.passed for v in res.lumped), sum(v.passed for v in res.verdicts)
+    text += (f". On the FEM the rotors start levitated at rest relative to the collar (the "
+             f"lumped runs kick each module opposite to the collar). {n_f} of "
+             f"{len(res.verdicts)} candidates pass on {res.model}, {n_l} on the lumped model "
+             f"(simulated in {i['wall_time_s']:.0f} s and {i['lumped_wall_time_s']:.0f} s).")
+    return text
 
 
 def seed_explanation(res) -> str:
@@ -100,20 +169,22 @@ def startup_explanation(res) -> str:
              "the bounce reached on the way persists (near onset the model is bistable: the "
              "stable steady state coexists with a bounce cycle)")
     peak_r, peak_i = b["peak_relative_displacement_m"], b["peak_current_a"]
-    touch = peak_r > res.catcher_clearance
-    over = peak_i > res.current_limit
+    touch = peak_r > res.catcher_clearance or b.get("touchdown_count", 0) > 0
+    over = peak_i > res.current_limit or (res.on_fem and peak_i >= res.current_limit)
     text = ("Start-up with the bit on bottom ("
             + ("a required scenario" if required else "simulated and reported, not required")
             + "): "
             f"{first}; the rotor's relative displacement peaks at {peak_r * 1e3:.3g} mm "
-            f"(clearance {res.catcher_clearance * 1e3:.3g} mm) with a demanded current of "
+            f"(clearance {res.catcher_clearance * 1e3:.3g} mm) with "
+            f"{'a coil current' if res.on_fem else 'a demanded current'} of "
             f"{peak_i:.3g} A (I_sat {res.current_limit:.3g} A)")
     if touch or over:
         what = []
+        verb = "does" if res.on_fem else "would"
         if touch:
-            what.append("the rotor would touch down on its catcher bearing")
+            what.append(f"the rotor {verb} touch down on its catcher bearing")
         if over:
-            what.append("the coil current would saturate")
+            what.append(f"the coil current {'does' if res.on_fem else 'would'} saturate")
         text += (", so " + " and ".join(what) + ": the top drive passes through low speeds "
                  "where the bounce grows before the modules can hold it. With these modules, "
                  "bring the bit to bottom after the top drive is at speed.")
@@ -124,14 +195,23 @@ def startup_explanation(res) -> str:
 
 def summary_lines(outcome) -> list[tuple[str, str]]:
     """The APMD stage's summary line (:func:`dfwopt.report.stage_summary`): what its verdict
-    rests on. The stage verifies on the lumped BHA only (seed Table 5.1: no axial structural
-    damping; the drill pipe's C_T on the torsion), with the AMB loop linearised, at the design
-    point; how many candidates pass is read from the verdicts."""
+    rests on, read from the result's model: the lumped BHA (seed Table 5.1: no axial
+    structural damping; the drill pipe's C_T on the torsion) with the AMB loop linearised, or
+    the FEM with the modules' rotors on their saturating loops in the collar (the lumped
+    verdicts beside it), at the design point; how many candidates pass is read from the
+    verdicts."""
     res = result_of(outcome)
     if not res.verdicts:
         return []
     n = sum(v.passed for v in res.verdicts)
     w, k = res.design_point
+    if res.on_fem:
+        n_l = sum(v.passed for v in res.lumped)
+        return [("rests on", f"the {res.model} model with each module's rotor on its "
+                             f"magnetic-bearing loop in the collar (amplifier and current "
+                             f"limits kept), simulated at {rad_s_to_rpm(w):.0f} rpm and "
+                             f"{k / 1e6:.1f} MN/m: {n} of {len(res.verdicts)} candidates pass "
+                             f"there ({n_l} on the lumped model).")]
     return [("rests on", f"the lumped BHA model (no axial structural damping) with each "
                          f"module's AMB loop linearised (PD, amplifier, sensor; its force "
                          f"limit kept), simulated at {rad_s_to_rpm(w):.0f} rpm and "
@@ -153,6 +233,10 @@ def render_section(doc, outcome, out_dir) -> None:
           f"{res.bha_mass:,.0f} kg. Bare BHA: spectral abscissa "
           f"{res.bare_abscissa:+.3f} 1/s ({_stability(res.bare_abscissa, res.margin)}), "
           f"{motion} at {res.dominant_frequency:.1f} rad/s.")
+    if res.on_fem:
+        doc.p(_fem_setup(res))
+        head, rows = fem_comparison(res)
+        doc.table(head, rows)
     seed = next((c for c in res.candidates if c.name == "seed_design"), None)
     best = res.best
     names = [n for n, _ in res.scenarios]
@@ -168,17 +252,18 @@ def render_section(doc, outcome, out_dir) -> None:
                  f"{best.gp:.4g} / {best.gd:.3g}" if best else "-"],
                 ["linear abscissa [1/s]", seed.abscissa, best.abscissa if best else "-"],
                 [f"verified ({required})", sv.passed, bool(best)]]
+        on = f" ({res.model})" if res.on_fem else ""
         for lab in names:
             a = _simulated(res, seed.name, lab)
             b = _simulated(res, best.name, lab) if best else None
             if a:
-                rows.append([f"{lab}: axial velocity amplitude [mm/s]",
+                rows.append([f"{lab}: axial velocity amplitude [mm/s]{on}",
                              a["axial_velocity_amplitude_m_per_s"] * 1e3,
                              b["axial_velocity_amplitude_m_per_s"] * 1e3 if b else "-"])
-                rows.append([f"{lab}: peak relative displacement [mm]",
+                rows.append([f"{lab}: peak relative displacement [mm]{on}",
                              a["peak_relative_displacement_m"] * 1e3,
                              b["peak_relative_displacement_m"] * 1e3 if b else "-"])
-                rows.append([f"{lab}: peak coil current [A]", a["peak_current_a"],
+                rows.append([f"{lab}: peak coil current [A]{on}", a["peak_current_a"],
                              b["peak_current_a"] if b else "-"])
         doc.table(["quantity", f"seed design ({seed.n_modules} x {seed.loop.stiffness:.2g} N/m, "
                                f"{seed.loop.damping:.2g} N s/m)", "dfwopt"], rows)
@@ -201,9 +286,10 @@ def render_section(doc, outcome, out_dir) -> None:
           + " Every candidate with its verdict: [appendix](#appendix-apmd).")
     if res.figure_error:
         doc.p(f"(figures not drawn: {res.figure_error})")
+    on = " (the lumped model's runs)" if res.on_fem else ""
     for key, cap in (("velocities", "Bit axial and rotary velocity before and after the "
-                      "APMD (Figs 5.75-5.78)"),
+                      f"APMD (Figs 5.75-5.78){on}"),
                      ("amb", "Relative displacement, coil current, actuator force and "
-                      "amplifier voltage of a module (Figs 5.79-5.82)")):
+                      f"amplifier voltage of a module (Figs 5.79-5.82){on}")):
         if key in res.figures:
             embed_figure(doc, res.figures[key], out_dir, cap)

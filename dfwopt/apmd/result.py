@@ -98,6 +98,32 @@ class APMDResult:
     #: the figures the stage drew (name -> PNG: "velocities", "amb")
     figures: Mapping[str, Path] = field(default_factory=dict, repr=False, compare=False)
     figure_error: str = field(default="", repr=False, compare=False)  #: why none were drawn
+    #: the drilling model the deciding ``verdicts`` ran on ("lumped", "fem_bha",
+    #: "fem_drillstring"); on a FEM the lumped verification's verdicts of the same candidates
+    #: (``lumped_verdicts``; ``metrics`` and ``histories`` are the lumped runs'), the FEM's
+    #: metrics per candidate (``fem_metrics``: ``simulated``, ``module_depths_m``) and its
+    #: set-up and wall times (``fem_info``)
+    model: str = "lumped"
+    lumped_verdicts: tuple = ()
+    fem_metrics: dict = field(default_factory=dict)
+    fem_info: dict = field(default_factory=dict)
+
+    @property
+    def on_fem(self) -> bool:
+        """Whether the deciding verdicts ran on a FEM model."""
+        return self.model != "lumped"
+
+    @property
+    def lumped(self) -> tuple:
+        """The lumped verification's verdicts (the deciding ones on the lumped model)."""
+        return self.lumped_verdicts if self.on_fem else tuple(self.verdicts)
+
+    def simulated(self, name: str, label: str, model: str | None = None) -> dict | None:
+        """The metrics of candidate ``name`` under scenario ``label`` on ``model`` ("lumped"
+        or the FEM's name; default the deciding model), or None."""
+        model = self.model if model is None else model
+        src = self.metrics if model == "lumped" else self.fem_metrics
+        return src.get(name, {}).get("simulated", {}).get(label)
 
     @property
     def design(self) -> APMDDesign | None:
@@ -133,6 +159,10 @@ class APMDResult:
             d |= self.metrics.get(c.name, {})
             d["verified"] = bool(v.passed)
             d["verification"] = v.to_dict()
+            if self.on_fem:
+                lv = self.lumped_verdicts[len(cands)]
+                d["lumped_verified"] = bool(lv.passed)
+                d["lumped_verification"] = lv.to_dict()
             cands.append(d)
         return {"best": None if self.best is None else next(
                     c for c in cands if c["name"] == self.best.name),
@@ -146,4 +176,14 @@ class APMDResult:
                              "onset_speed_rpm": rad_s_to_rpm(self.onset_speed),
                              "onset_speed_seed_modules_rigid_rpm":
                                  rad_s_to_rpm(self.onset_speed_seed_rigid)},
-                "study": self.study}
+                "study": self.study, "model": self.model,
+                **({"fem_verification": self._fem_dict()} if self.on_fem else {})}
+
+    def _fem_dict(self) -> dict:
+        """``apmd.fem_verification``: the FEM's verdict and metrics per candidate, the modules'
+        heights above the bit and the set-up."""
+        return {**self.fem_info,
+                "candidates": [{"name": c.name, "n_modules": c.n_modules,
+                                "verified": bool(v.passed), "verification": v.to_dict(),
+                                **self.fem_metrics.get(c.name, {})}
+                               for c, v in zip(self.candidates, self.verdicts)]}

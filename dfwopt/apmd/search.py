@@ -122,6 +122,8 @@ def open_apmd_study(spec: APMDSpec, drilling, amb: AMBSpec, module_mass: float,
                "amb": to_plain(amb), "module_mass": module_mass, "seed": seed,
                "quick": quick, "omega_d": round(float(omega_d), 6)}
     problem["spec"].pop("n_trials")
+    for k in ("module_depth", "module_spacing"):   # the FEM verification's, not the search's
+        problem["spec"].pop(k)
     name = search.hashed_study_name("apmd", problem)
     st = search.open_study(name, search.open_storage(storage_url), directions=["minimize"],
                            sampler=search.tpe_sampler(seed), problem=problem)

@@ -1,10 +1,15 @@
 """The pipeline's apmd stage (:func:`run`, the contract of :mod:`dfwopt.core.stage`): the design
 disturbance, the search, the seed's design beside it, the verification of every candidate and
 the figures of its histories (:func:`run_apmd_stage`). It never raises on a failed
-verification: a result with no passing candidate has ``design`` None and every verdict."""
+verification: a result with no passing candidate has ``design`` None and every verdict.
+
+On a FEM ``[drilling] model`` the verdicts that decide are the FEM's (the modules in the
+collar, :func:`~dfwopt.apmd.verification.verify_apmd_fem`); the lumped verification of the
+same candidates runs too (its histories draw the figures) and is kept beside them."""
 from __future__ import annotations
 
 from dataclasses import replace
+import time
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +25,7 @@ from .model import apmd_abscissa, module_loop
 from .result import APMDCandidate, APMDResult
 from .search import open_apmd_study, search_apmd
 from .spec import APMDSpec
-from .verification import default_scenarios, verify_apmd_candidates
+from .verification import default_scenarios, verify_apmd_candidates, verify_apmd_fem
 
 __all__ = ["run", "run_apmd_stage", "seed_candidate"]
 
@@ -79,8 +84,16 @@ def run_apmd_stage(spec: APMDSpec, drilling, amb: AMBSpec | None, module_mass: f
                                    n_trials=n_trials, progress=progress)
     seed_c = seed_candidate(spec, amb, m1, bha.mass, k_c, tau)
     cands = found + [seed_c]
+    t0 = time.perf_counter()
     verdicts, metrics, hist = verify_apmd_candidates(spec, amb, bha, bit, w, k_c, cands,
                                                      quick=quick)
+    lumped_wall = time.perf_counter() - t0
+    lumped_verdicts, fem_metrics, fem_info = (), {}, {}
+    if drilling.model != "lumped":
+        lumped_verdicts = tuple(verdicts)
+        verdicts, fem_metrics, fem_info = verify_apmd_fem(spec, amb, drilling, bit, w, k_c,
+                                                          cands, quick=quick)
+        fem_info["lumped_wall_time_s"] = lumped_wall
     best = next((c for c, v in zip(cands, verdicts) if v.passed), None)
     onset = lambda m: rpm_to_rad_s(float(onset_speed_rpm(k_c, m, bit.n_blades)))  # noqa: E731
     scen = tuple((n, bool(sc.required))
@@ -95,7 +108,8 @@ def run_apmd_stage(spec: APMDSpec, drilling, amb: AMBSpec | None, module_mass: f
                       onset_speed_seed_rigid=onset(bha.mass + spec.seed_modules * m1),
                       catcher_clearance=amb.catcher_clearance, current_limit=amb.current_limit,
                       voltage_limit=amb.voltage_limit, bare_history=bare, histories=hist,
-                      scenarios=scen)
+                      scenarios=scen, model=drilling.model, lumped_verdicts=lumped_verdicts,
+                      fem_metrics=fem_metrics, fem_info=fem_info)
     try:
         return replace(res, figures=draw_figures(res, out_dir))
     except Exception as exc:  # noqa: BLE001 - a figure never costs the design
