@@ -526,3 +526,62 @@ def test_actuator_limits_name_the_scenario_at_the_amplifier_limit():
                                         "coil's 20 A limit (peaks 13.7 V, 0.91 A).")
     hot = {**v, "scenarios": {"nominal": {**calm, "peak_current_a": 20.0}}}
     assert actuator_limits(hot) == ["nominal reaches the 20 A current limit"]
+
+
+# ----------------------------------------------------------------------------- inside the FEM
+@pytest.fixture(scope="module")
+def fem_levitation_record():
+    from dfwopt.amb.coupled import fem_levitation
+    from dfwopt.amb.search import Candidate
+    from dfwopt.models.drilling import Drilling
+    spec = dataclasses.replace(SPEC, scenarios=("nominal", "doubled_radial_gains"))
+    cand = Candidate("table_5_7", (SPEC.radial.proportional_gain, SPEC.radial.derivative_gain),
+                     (SPEC.axial.proportional_gain, SPEC.axial.derivative_gain))
+    return spec, fem_levitation(spec, ROTOR, cand, Drilling(model="fem_bha"), quick=True)
+
+
+def test_the_scenarios_run_on_the_rotor_inside_the_fem_bha(fem_levitation_record):
+    spec, fl = fem_levitation_record
+    assert fl["stations_m"]["a"] == pytest.approx(spec.module_depth + ROTOR.bearing_a_position)
+    assert fl["stations_m"]["b"] == pytest.approx(spec.module_depth + ROTOR.bearing_b_position)
+    assert list(fl["scenarios"]) == ["nominal", "doubled_radial_gains"]
+    assert fl["simulated_time_s"] == pytest.approx(0.2, rel=0.01)
+    for m in fl["scenarios"].values():
+        f, r = m["fem_collar"], m["rigid_collar"]
+        # the rigid collar moves both bearings alike; the FEM collar tilts and bends
+        assert r["peak_relative_displacement_a_m"] == pytest.approx(
+            r["peak_relative_displacement_b_m"], rel=1e-6)
+        assert abs(f["peak_relative_displacement_a_m"] - f["peak_relative_displacement_b_m"]) \
+            > 1e-3 * f["peak_relative_displacement_a_m"]
+        assert f["inside_clearance"] == (f["peak_relative_displacement_m"]
+                                         < spec.catcher_clearance and not f["touchdown"])
+    # doubled gains hold the rotor closer to its stator than the nominal gains (seed sec 5.4)
+    nom, dbl = (fl["scenarios"][k]["fem_collar"]["peak_relative_displacement_a_m"]
+                for k in ("nominal", "doubled_radial_gains"))
+    assert dbl < nom
+
+
+def test_the_report_reads_the_fem_levitation_from_its_record(fem_levitation_record):
+    from dfwopt.amb.render import fem_levitation_paragraphs
+    from dfwopt.core.document import Doc
+    spec, fl = fem_levitation_record
+    doc = Doc("t")
+    fem_levitation_paragraphs(doc, fl, {})
+    md = doc.to_markdown()
+    m = fl["scenarios"]["nominal"]
+    a = m["fem_collar"]["peak_relative_displacement_a_m"] / \
+        m["rigid_collar"]["peak_relative_displacement_a_m"] - 1
+    assert f"{100 * a:+.3g} % at A" in md
+    n_in = sum(s["fem_collar"]["inside_clearance"] for s in fl["scenarios"].values())
+    assert f"{n_in} of 2 scenarios stay inside" in md
+
+
+def test_a_module_outside_the_string_names_its_key():
+    from dfwopt.amb.coupled import fem_levitation
+    from dfwopt.amb.search import Candidate
+    from dfwopt.models.drilling import Drilling
+    cand = Candidate("t", (SPEC.radial.proportional_gain, SPEC.radial.derivative_gain),
+                     (SPEC.axial.proportional_gain, SPEC.axial.derivative_gain))
+    with pytest.raises(ValueError, match="amb.module_depth"):
+        fem_levitation(dataclasses.replace(SPEC, module_depth=1e4), ROTOR, cand,
+                       Drilling(model="fem_bha"), quick=True)

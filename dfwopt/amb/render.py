@@ -5,10 +5,12 @@ the flexible rotor's figures. Every sentence is read from the
 :class:`~dfwopt.amb.result.AMBResult` or chosen by a condition on it."""
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 
 from dfwopt.core.document import Doc
+from dfwopt.core.units import rad_s_to_rpm
 from dfwopt.core.stage import embed_figure, result_of
 from .figures import (campbell_figure, dynamic_stiffness_figure, levitation_figures,
                       mode_shape_figure, orbit_figure)
@@ -314,6 +316,58 @@ def _levitation_table(doc: Doc, v: dict) -> None:
                for sc, m in v["scenarios"].items()])
 
 
+def _pct(x: float, ref: float) -> str:
+    """``x`` against ``ref`` as a signed percentage ("+12.3 %"), "n/a" without a reference."""
+    if not (ref > 0 and math.isfinite(ref) and math.isfinite(x)):
+        return "n/a"
+    return f"{100.0 * (x / ref - 1.0):+.3g} %"
+
+
+def fem_levitation_paragraphs(doc: Doc, fl: dict, lumped: dict) -> None:
+    """The accepted gains' scenarios on the rotor inside the FEM BHA
+    (:func:`dfwopt.amb.coupled.fem_levitation`) beside the lumped-motion verification
+    ``lumped`` (``verification["scenarios"]``)."""
+    st, clr = fl["stations_m"], fl["catcher_clearance_m"]
+    doc.p(f"The same scenarios on the rotor inside the {fl['model']} (docs/theory/coupled.md): "
+          f"its centre of mass {fl['module_depth_m']:g} m above the bit, bearing A at "
+          f"{st['a']:.3g} m and B at {st['b']:.3g} m, the bearing forces acting on the collar "
+          f"too; {fl['simulated_time_s']:.3g} s of roller-cone drilling at "
+          f"{rad_s_to_rpm(fl['top_drive_speed_rad_per_s']):.0f} rpm and k_c "
+          f"{fl['formation_stiffness_n_per_m'] / 1e6:.3g} MN/m (FEM step "
+          f"{fl['fem_step_s'] * 1e3:.3g} ms, the loops' sub-step {fl['rotor_step_s'] * 1e6:.3g}"
+          f" us; the collar's largest lateral excursion {fl['bha_max_lateral_m'] * 1e3:.3g} mm). "
+          "The rigid collar puts both bearings on the translation of the node at the rotor's "
+          "centre of mass: its difference from the FEM collar is what the collar's tilt and "
+          "bending add.")
+    rows = []
+    for sc, m in fl["scenarios"].items():
+        lm = lumped.get(sc, {})
+        f, r = m["fem_collar"], m["rigid_collar"]
+        rows.append([sc, lm.get("peak_relative_displacement_a_m", math.nan) * 1e3,
+                     lm.get("peak_relative_displacement_b_m", math.nan) * 1e3,
+                     r["peak_relative_displacement_a_m"] * 1e3,
+                     r["peak_relative_displacement_b_m"] * 1e3,
+                     f["peak_relative_displacement_a_m"] * 1e3,
+                     f["peak_relative_displacement_b_m"] * 1e3,
+                     "yes" if f["inside_clearance"] else
+                     ("touchdown" if f["touchdown"] else "no")])
+    doc.table(["scenario", "lumped motion A [mm]", "B [mm]", "FEM, rigid collar A [mm]",
+               "B [mm]", "FEM collar A [mm]", "B [mm]", "FEM inside clearance"], rows)
+    added = {sc: (_pct(m["fem_collar"]["peak_relative_displacement_a_m"],
+                       m["rigid_collar"]["peak_relative_displacement_a_m"]),
+                  _pct(m["fem_collar"]["peak_relative_displacement_b_m"],
+                       m["rigid_collar"]["peak_relative_displacement_b_m"]))
+             for sc, m in fl["scenarios"].items()}
+    inside = [sc for sc, m in fl["scenarios"].items() if m["fem_collar"]["inside_clearance"]]
+    doc.p("The collar's tilt and bending change the peak relative orbit by "
+          + "; ".join(f"{a} at A and {b} at B ({sc})" for sc, (a, b) in added.items())
+          + f". On the FEM collar {len(inside)} of {len(fl['scenarios'])} scenarios stay "
+          f"inside the {clr * 1e3:.3g} mm catcher clearance"
+          + (f" ({', '.join(sorted(set(fl['scenarios']) - set(inside)))} not)"
+             if len(inside) < len(fl["scenarios"]) else "") + "; this FEM view is reported "
+          "beside the verdict, which rests on the lumped-motion scenarios above.")
+
+
 def summary_lines(outcome) -> list[tuple[str, str]]:
     """The AMB stage's lines of the report's summary (:func:`dfwopt.report.stage_summary`):
     how sure, from the certificate (the certified decay rates against the design's alpha) and
@@ -361,6 +415,8 @@ def render_section(doc: Doc, outcome, out_dir: Path) -> None:
     doc.p(f"Catcher clearance {v['catcher_clearance_m'] * 1e3:.2f} mm; BHA motion: "
           f"{v['bha_motion']}; {v['simulated_time_s']:.3g} s per scenario at a "
           f"{v['time_step_s']:.2g} s step. " + _limits_paragraph(v))
+    if res.fem_levitation:
+        fem_levitation_paragraphs(doc, res.fem_levitation, v["scenarios"])
     figs = dict(res.figures) or draw_figures(res, out_dir)
     shown = "nominal" if "nominal" in res.runs else next(iter(res.runs), "")
     for name, p in figs.items():

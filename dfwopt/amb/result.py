@@ -68,6 +68,9 @@ class AMBResult:
     rotordynamics: object = field(default=None, compare=False, repr=False)
     spec: Any = field(default=None, compare=False, repr=False)
     figures: Mapping[str, Path] = field(default_factory=dict, compare=False, repr=False)
+    #: the accepted gains' scenarios on the rotor inside the FEM BHA (a FEM ``[drilling]
+    #: model`` only; :func:`dfwopt.amb.coupled.fem_levitation`)
+    fem_levitation: dict | None = None
 
     @property
     def design(self) -> AMBDesign | None:
@@ -100,4 +103,5 @@ class AMBResult:
                     self.decay_rate_per_s) else None,
                 "certificate": self.certificate, "verification": self.verification,
                 "sensitivity": self.sensitivity, "nlp": self.nlp,
-                "candidates": list(self.candidates)}
+                "candidates": list(self.candidates),
+                **({"fem_levitation": self.fem_levitation} if self.fem_levitation else {})}

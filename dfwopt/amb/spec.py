@@ -111,6 +111,9 @@ class AMBSpec:
                           doc="flywheel speed w_FW")
     eccentricity: float = q("m", 5e-6, ge=0.0, doc="mass-unbalance eccentricity")
     catcher_clearance: float = q("m", 0.35e-3, doc="catcher-bearing clearance")
+    module_depth: float = q("m", 10.0, ge=0.0,
+                            doc="height above the bit of the rotor's centre of mass in the "
+                                "collar (the FEM models; the lumped collar is rigid)")
     # design disturbance: the BHA at the roller-cone nominal case (Table 5.7)
     top_drive_speed: float = q("rad/s", rpm_to_rad_s(180.0), typical="top_drive_speed",
                                doc="w_d")

@@ -144,6 +144,15 @@ def run(problem, earlier, ctx) -> StageOutcome[AMBResult]:
     ctx.log("amb", f"BHA motion from the drillstring simulator: axial amplitude "
                    f"{sim.metrics.axial_velocity_amplitude_mm_per_s[0]:.3g} mm/s")
     res = tune_and_verify(problem.amb, rotor, motion, quick=ctx.quick)
+    if res.accepted is not None and problem.drilling.model != "lumped":
+        from .coupled import fem_levitation
+        ctx.log("amb", f"the accepted gains' scenarios on the rotor inside the "
+                       f"{problem.drilling.model} at {problem.amb.module_depth:g} m")
+        d = res.design
+        cand = Candidate(d.name, (d.radial_gp, d.radial_gd_s), (d.axial_gp, d.axial_gd_s))
+        res = replace(res, fem_levitation=fem_levitation(
+            problem.amb, prepare_rotor(problem.amb, rotor), cand, problem.drilling,
+            quick=ctx.quick))
     if res.accepted is not None:
         res = replace(res, figures=draw_figures(res, ctx.out_dir))
     return StageOutcome("amb", res, tuple(res.verdicts))

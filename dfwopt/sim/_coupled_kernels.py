@@ -46,8 +46,8 @@ _ROTOR = ("Phi G0 G1 Gn Gd Yr Yi Cvpa Dvpa Cy Cf Dfu nscale spin vsat isat icur 
 #: the batch: the FEM's (:data:`dfwopt.sim._fem_kernels.Batch`), then the modules' loops per
 #: run ``(P, M, ...)``, their stations ``st_x (M, 2)`` (lateral node of A, B) and ``st_z (M,)``
 #: (axial node), per-run noise seeds and scratch, and the scalars
-Batch = namedtuple("CoupledBatch", FK.Batch._fields + tuple(_ROTOR.split()))
-Run = namedtuple("CoupledRun", FK.Run._fields + tuple(_ROTOR.split()))
+Batch = namedtuple("Batch", FK.Batch._fields + tuple(_ROTOR.split()))
+Run = namedtuple("Run", FK.Run._fields + tuple(_ROTOR.split()))
 
 
 @njit(cache=True, error_model="numpy")
@@ -86,11 +86,22 @@ def stations(mr, s, q, u):
     u[4] = FK._dot(mr.zrow[mr.st_z[q]], s, 0, mr.rA)
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _fem_run(m):
+    """The FEM's own per-run tuple of a coupled run: the FEM's right-hand side is then the
+    one compiled (and cached) for :mod:`dfwopt.sim._fem_kernels`, not a second copy."""
+    return FK.Run(m.pr, m.ca, m.hook, m.AAa, m.bax, m.btor, m.mbax, m.mbtor, m.sb, m.mT, m.cT,
+                  m.com, m.om, m.zrow, m.trow, m.mz, m.mt, m.AAl, m.AGl, m.xrow, m.yrow, m.mx,
+                  m.my, m.clear, m.rad, m.unb, m.bthx, m.bthy, m.st_node, m.st_k, m.st_c,
+                  m.st_cl, m.lp, m.xidx, m.yidx, m.rec_nodes, m.rA, m.rL, m.n_blades,
+                  m.t_judge)
+
+
 @njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract", "nsz"})
 def _rhs(mr, t, s, ds, stuck, jptr, k_new, Hx, Hv, Hp, Hw, dt, out):
     """The FEM string's derivative (:func:`dfwopt.sim._fem_kernels._rhs`), plus the modules'
     mean bearing forces of the last step at their station nodes."""
-    FK._rhs(mr, t, s, ds, stuck, jptr, k_new, Hx, Hv, Hp, Hw, dt, out)
+    FK._rhs(_fem_run(mr), t, s, ds, stuck, jptr, k_new, Hx, Hv, Hp, Hw, dt, out)
     if mr.cforce == 0.0:
         return
     rA, rL = mr.rA, mr.rL
@@ -201,7 +212,7 @@ def _after_step(mr, t, h, s, out):
 
 @njit(cache=True, error_model="numpy")
 def _record(mr, rec, ir, t, s, ds, out, phi, w):
-    FK._record(mr, rec, ir, t, s, ds, out, phi, w)
+    FK._record(_fem_run(mr), rec, ir, t, s, ds, out, phi, w)
     c0 = FK.NREC0 + 3 * mr.rec_nodes.shape[0]
     n = mr.nloop
     blk = n + NB

@@ -136,7 +136,9 @@ class CoupledResult:
     ``peak_relative_displacement_m`` (P, M, 5), ``peak_orbit_m`` (P, M, 2) (radius at A, B),
     ``peak_current_a``, ``peak_voltage_v``, ``peak_voltage_demand_v`` (P, M, 5);
     ``saturation_time_s`` (P, M); ``touchdown_time_s`` (P, M), NaN where the rotor never passed
-    ``stop_at``. ``rotor_step`` [s] the loops' sub-step, ``substeps`` per FEM step."""
+    ``stop_at``. ``rotor_step`` [s] the loops' sub-step, ``substeps`` per FEM step,
+    ``simulated_time_s`` the steps taken times the FEM step (a run that blew up stopped
+    earlier: ``fem.status``)."""
 
     fem: fem_sim.FEMSimResult
     y_rel: np.ndarray
@@ -150,6 +152,7 @@ class CoupledResult:
     touchdown_time_s: np.ndarray
     rotor_step: float
     substeps: int
+    simulated_time_s: float
     collar: str
     forces: bool
     meta: dict = field(default_factory=dict)
@@ -167,7 +170,7 @@ class CoupledResult:
                 "peak_voltage_v": float(self.peak_voltage_v[p, q].max()),
                 "peak_voltage_demand_v": float(self.peak_voltage_demand_v[p, q].max()),
                 "saturation_time_s": float(self.saturation_time_s[p, q]),
-                "simulated_time_s": float(self.fem.t[-1]) if self.fem.t.size else 0.0,
+                "simulated_time_s": float(self.simulated_time_s),
                 "diverged": bool(self.fem.diverged[p]),
                 "touchdown": bool(np.isfinite(self.touchdown_time_s[p, q]))}
 
@@ -324,6 +327,7 @@ def simulate(sm: fem_sim.SimModel, bit, speed_rad_s, *, modules, forces: bool = 
         peak_voltage_demand_v=B[:, :, CK.B_PVDEM:CK.B_PVDEM + 5].copy(),
         saturation_time_s=B[:, :, CK.B_NSAT] * h_r,
         touchdown_time_s=np.where(ttd >= 0, ttd, np.nan), rotor_step=h_r, substeps=msub,
+        simulated_time_s=float(st.grid[0] * st.dt),
         collar=collar, forces=bool(forces),
         meta={"loop_states": n, "dt_s": st.dt, "station_nodes": st_x.tolist(),
               "axial_nodes": st_z.tolist()})
