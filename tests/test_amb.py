@@ -414,6 +414,19 @@ def test_levitation_study_reproduces_the_seed_scenarios(tmp_path):
     assert (tmp_path / "levitation_metrics.csv").read_text().count("\n") == 5
 
 
+def test_levitation_study_on_the_fem_bha_writes_both_collars(tmp_path):
+    from dfwopt.studies import levitation
+    out = levitation.run(tmp_path, {"model": "fem_bha", "scenarios": ["nominal"],
+                                    "module_depth_m": 20.0}, quick=True)
+    fl = out["fem_levitation"]
+    assert fl["module_depth_m"] == 20.0 and set(fl["scenarios"]) == {"nominal"}
+    assert (tmp_path / "fem_levitation.csv").read_text().count("\n") == 3  # header + 2 collars
+    report = (tmp_path / "report.md").read_text()
+    assert "FEM collar A [mm]" in report and "rigid collar" in report
+    with pytest.raises(ValueError, match="params.model"):
+        levitation.run(tmp_path, {"model": "fem"}, quick=True)
+
+
 @pytest.mark.slow
 def test_stage_default_mode_with_certificate_of_every_subsystem():
     from dfwopt.amb.stage import run_amb_stage

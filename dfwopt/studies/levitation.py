@@ -8,7 +8,10 @@ seed's statements (:data:`dfwopt.core.seed.SEC_5_4_LEVITATION`). Writes
 ``levitation_metrics.csv``, the seed's figure set per scenario (``<scenario>_*.png``) and
 ``report.md``.
 
-Params: ``gains`` ("table_5_7" or "nlp"), ``duration_s``, ``scenarios`` (list).
+Params: ``gains`` ("table_5_7" or "nlp"), ``duration_s``, ``scenarios`` (list), ``model``
+("lumped", the design motion only; or "fem_bha" / "fem_drillstring": the same scenarios also on
+the rotor inside that FEM string drilling the roller-cone case, :mod:`dfwopt.amb.coupled`, its
+centre of mass ``module_depth_m`` above the bit, written to ``fem_levitation.csv``).
 """
 from __future__ import annotations
 
@@ -31,7 +34,8 @@ from . import progress, study_params, write_study
 __all__ = ["run", "compute", "tables", "figures", "render", "LevitationData"]
 
 TITLE = "Flywheel levitation in the BHA (seed sec 5.4)"
-DEFAULTS = dict(gains="table_5_7", duration_s=2.0, scenarios=list(SCENARIOS))
+DEFAULTS = dict(gains="table_5_7", duration_s=2.0, scenarios=list(SCENARIOS), model="lumped",
+                module_depth_m=AMBSpec().module_depth)
 QUICK = dict(duration_s=0.1)
 
 
@@ -46,6 +50,7 @@ class LevitationData:
     duration_s: float
     runs: dict
     metrics: dict
+    fem: dict | None = None
 
 
 def _candidate(spec: AMBSpec, rotor, which: str) -> Candidate:
@@ -60,6 +65,10 @@ def _candidate(spec: AMBSpec, rotor, which: str) -> Candidate:
 
 
 def compute(p: dict) -> LevitationData:
+    from dfwopt.models.drilling import DRILLING_MODELS
+    if p["model"] not in DRILLING_MODELS:
+        raise ValueError(f"params.model must be one of {', '.join(DRILLING_MODELS)}, got "
+                         f"{p['model']!r}")
     spec, rotor = AMBSpec(), FlywheelRotor.seed()
     cand = _candidate(spec, rotor, p["gains"])
     duration = float(p["duration_s"])
@@ -77,12 +86,25 @@ def compute(p: dict) -> LevitationData:
         m = res.metrics()
         m["inside_clearance"] = m["peak_relative_displacement_m"] < spec.catcher_clearance
         runs[sc], metrics[sc] = res, m
-    return LevitationData(p["gains"], cand, spec, duration, runs, metrics)
+    fem = None
+    if p["model"] != "lumped":
+        from dataclasses import replace
+        from ..amb.coupled import fem_levitation
+        from dfwopt.models.drilling import Drilling
+        fspec = replace(spec, duration=duration, module_depth=float(p["module_depth_m"]),
+                        scenarios=tuple(p["scenarios"]))
+        fem = fem_levitation(fspec, rotor, cand, Drilling(model=p["model"]))
+    return LevitationData(p["gains"], cand, spec, duration, runs, metrics, fem)
 
 
 def tables(d: LevitationData) -> dict[str, str]:
     rows = [{"scenario": sc, **m} for sc, m in d.metrics.items()]
-    return {"levitation_metrics.csv": csv_text(list(rows[0]), [list(r.values()) for r in rows])}
+    out = {"levitation_metrics.csv": csv_text(list(rows[0]), [list(r.values()) for r in rows])}
+    if d.fem:
+        frows = [{"scenario": sc, "collar": c, **m} for sc, ms in d.fem["scenarios"].items()
+                 for c, m in ms.items()]
+        out["fem_levitation.csv"] = csv_text(list(frows[0]), [list(r.values()) for r in frows])
+    return out
 
 
 def figures(d: LevitationData, out_dir: Path) -> dict[str, Path]:
@@ -148,6 +170,9 @@ def render(d: LevitationData, doc) -> None:
                 f"{r['peak_current_a']:.3f}", f"{r['peak_voltage_demand_v']:.1f}",
                 f"{r['saturation_time_s']:.4f}"] for sc, r in d.metrics.items()])
     doc.p(_beside_seed(d))
+    if d.fem:
+        from ..amb.render import fem_levitation_paragraphs
+        fem_levitation_paragraphs(doc, d.fem, d.metrics)
     for sc in d.runs:
         doc.figure(Path(f"{sc}_relative_orbits.png"),
                    f"{sc}: relative orbits at the radial bearings (seed Figs 5.50, 5.51)")
@@ -156,7 +181,7 @@ def render(d: LevitationData, doc) -> None:
 def summary(d: LevitationData) -> dict:
     return {"gains": d.gains, "radial": list(d.candidate.radial),
             "axial": list(d.candidate.axial), "duration_s": d.duration_s,
-            "scenarios": dict(d.metrics)}
+            "scenarios": dict(d.metrics), **({"fem_levitation": d.fem} if d.fem else {})}
 
 
 def run(out_dir: Path, params: dict, quick: bool = False) -> dict:
