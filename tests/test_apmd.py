@@ -180,9 +180,9 @@ def test_summary_says_what_the_verdict_rests_on_and_how_many_pass():
 
 
 # ----------------------------------------------------------------------------- the FEM
-def _fem_copy(tmp_path, **apmd_keys):
-    """The shipped apmd_light_bha with ``[drilling] model = "fem_bha"`` (and ``[apmd]`` keys)
-    as a file in tmp_path."""
+def _fem_copy(tmp_path, tables="", **apmd_keys):
+    """The shipped apmd_light_bha with ``[drilling] model = "fem_bha"`` (and ``[apmd]`` keys,
+    then the TOML ``tables``) as a file in tmp_path."""
     import re
     from dfwopt.problem import shipped_problems
     text = shipped_problems()["apmd_light_bha"].read_text()
@@ -192,7 +192,7 @@ def _fem_copy(tmp_path, **apmd_keys):
         text, n = re.subn(rf"^{k} = .*$", line, text, flags=re.M)
         text += "" if n else f"\n{line}\n"
     f = tmp_path / "apmd_fem.toml"
-    f.write_text(text)
+    f.write_text(text + tables)
     return f
 
 
@@ -281,11 +281,17 @@ def test_fem_section_shows_both_verdicts_side_by_side():
 def test_fem_copy_of_the_light_bha_verifies_on_the_coupled_model(tmp_path):
     """`dfwopt solve` on a fem_bha copy verifies the APMD on the FEM with the modules' rotors
     in the collar (no longer exit 2). The light BHA's FEM collar moves axially as one body
-    (first flexible axial mode far above the cut-off), so the accepted design's axial velocity
-    amplitudes on the FEM and on the lumped model agree (measured: within 1 %)."""
+    (first flexible axial mode far above the cut-off), so from the same start (the kicks here
+    move the modules with the collar, ``sprung_velocity = velocity``, as the FEM's rotors start)
+    the accepted design's axial velocity amplitudes on the FEM and on the lumped model agree:
+    measured 4.3 % apart (8 modules), the rest of the one-step force lag at
+    :data:`dfwopt.apmd.verification.FEM_STEP`; the modules' axial peaks within 1 %."""
     import json
     from dfwopt.cli import main
-    f = _fem_copy(tmp_path, n_trials=60, startup_check=False)
+    same_start = "".join(f"\n[apmd.verification.scenarios.{n}]\nvelocity = \"{v} mm/s\"\n"
+                         f"sprung_velocity = \"{v} mm/s\"\n" for n, v in (("steady", 1),
+                                                                           ("kick", 5)))
+    f = _fem_copy(tmp_path, same_start, n_trials=60)
     out = tmp_path / "o"
     assert main(["solve", str(f), "--out", str(out), "--quick"]) == 0
     a = json.loads((out / "result.json").read_text())["apmd"]
@@ -301,6 +307,9 @@ def test_fem_copy_of_the_light_bha_verifies_on_the_coupled_model(tmp_path):
     for scen in ("steady", "kick"):
         lum = a["best"]["simulated"][scen]["axial_velocity_amplitude_m_per_s"]
         fem = best["simulated"][scen]["axial_velocity_amplitude_m_per_s"]
-        assert fem == pytest.approx(lum, rel=0.05)
+        assert fem == pytest.approx(lum, rel=0.08)
+        rel = a["best"]["simulated"][scen]["peak_relative_displacement_m"]
+        assert best["simulated"][scen]["peak_relative_displacement_m"] == pytest.approx(rel,
+                                                                                    rel=0.01)
         assert best["simulated"][scen]["touchdown_count"] == 0
         assert best["simulated"][scen]["peak_relative_displacement_m"] < 0.35e-3

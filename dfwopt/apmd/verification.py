@@ -33,7 +33,18 @@ from dfwopt.core.verdict import Check
 from .model import fixed_base_matrix, loop_response, proof_masses
 from .spec import APMDSpec, module_depths, module_rotor
 
-__all__ = ["verify_apmd_candidates", "verify_apmd_fem", "rotor_modules", "default_scenarios"]
+__all__ = ["verify_apmd_candidates", "verify_apmd_fem", "rotor_modules", "default_scenarios",
+           "FEM_STEP"]
+
+#: The FEM step of the APMD's coupled runs [s]. The collar feels the rotors' bearing force one
+#: FEM step late (:mod:`dfwopt.sim.coupled`), a lag that adds damping of first order in the
+#: step. Measured on the light BHA (apmd_light_bha on fem_bha, 8 modules at G_p 1.006,
+#: G_d 3.0e-3 s, the 1 mm/s kick with the modules moving with the collar, 10.6 s): the steady
+#: window's axial velocity amplitude 2.0e-5 m/s at fem_sim's default 2 ms step, 6.7e-5 at
+#: 500 us, 9.4e-5 at 125 us, 1.03e-4 at 62.5 us, 1.08e-4 at 31.25 us, against the lumped
+#: model's 1.12e-4 on that rigid collar (the window's growth 0.19, 0.34, 0.39, 0.41, 0.42
+#: against 0.43). So the runs step at 31.25 us (the rotor loops then take one sub-step).
+FEM_STEP = 3.125e-5
 
 
 def default_scenarios(spec: APMDSpec) -> Scenarios:
@@ -137,7 +148,7 @@ def verify_apmd_fem(spec: APMDSpec, amb: AMBSpec, drilling, bit: PDCBit, speed: 
     t0 = time.perf_counter()
     runs = run_scenarios(drilling.bha, bit, mods, [(speed, k_c)], spec.verification,
                          default=default_scenarios(spec), abscissa=[c.abscissa for c in cands],
-                         time_scale=0.5 if quick else 1.0, drilling=drilling,
+                         time_scale=0.5 if quick else 1.0, dt=FEM_STEP, drilling=drilling,
                          touchdown_at=amb.catcher_clearance)
     wall = time.perf_counter() - t0
     res = runs.result
@@ -177,7 +188,7 @@ def verify_apmd_fem(spec: APMDSpec, amb: AMBSpec, drilling, bit: PDCBit, speed: 
                          "status": res.status_text(i)}
         metrics[cand.name] = {"simulated": md, "simulated_time_s": runs.t_end_s,
                               "module_depths_m": [m_.depth for m_ in mods[c]]}
-    info = {"model": drilling.model, "module_depth_m": spec.module_depth,
+    info = {"model": drilling.model, "step_s": FEM_STEP, "module_depth_m": spec.module_depth,
             "module_spacing_m": spec.module_spacing,
             "module_length_m": float(module_rotor(1.0).length),
             "touchdown_at_m": amb.catcher_clearance, "simulated_time_s": runs.t_end_s,
