@@ -253,6 +253,7 @@ def test_fem_section_shows_both_verdicts_side_by_side():
     res = replace(res, model="fem_bha", verdicts=fem, lumped_verdicts=lumped, best=None,
                   fem_metrics={"trial_7": {"simulated": sim}},
                   fem_info={"module_depth_m": 0.6, "module_spacing_m": 0.3,
+                            "lumped_start_differs": ["steady", "kick"],
                             "module_length_m": 1.34112, "touchdown_at_m": 3.5e-4,
                             "wall_time_s": 12.0, "lumped_wall_time_s": 3.0})
     assert worst_check(fem[0]) == "touchdown [kick] = 1 (limit 0)"
@@ -269,6 +270,7 @@ def test_fem_section_shows_both_verdicts_side_by_side():
     md = doc.to_markdown()
     assert "shorter than a module (1.34 m), so the modules overlap" in md
     assert "0 of 2 candidates pass on fem_bha, 1 on the lumped model" in md
+    assert "in steady, kick the lumped runs kick each module by its own" in md
     d = res.to_dict()
     assert d["model"] == "fem_bha" and [c["verified"] for c in d["candidates"]] == [False, False]
     assert [c["lumped_verified"] for c in d["candidates"]] == [True, False]

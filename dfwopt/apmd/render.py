@@ -90,8 +90,11 @@ def _fem_setup(res) -> str:
         text += (f"; that pitch is shorter than a module ({length:.3g} m), so the modules "
                  "overlap: the FEM places their bearing stations, not a buildable stack")
     n_l, n_f = sum(v.passed for v in res.lumped), sum(v.passed for v in res.verdicts)
-    text += (f". On the FEM the rotors start levitated at rest relative to the collar (the "
-             f"lumped runs kick each module opposite to the collar). {n_f} of "
+    apart = i.get("lumped_start_differs", [])
+    text += (". On the FEM the rotors start moving with the collar; " + (
+        f"in {', '.join(apart)} the lumped runs kick each module by its own sprung velocity, "
+        "so the two models start apart" if apart else
+        "so do the lumped modules in every kick") + f". {n_f} of "
              f"{len(res.verdicts)} candidates pass on {res.model}, {n_l} on the lumped model "
              f"(simulated in {i['wall_time_s']:.0f} s and {i['lumped_wall_time_s']:.0f} s).")
     return text

@@ -188,7 +188,12 @@ def verify_apmd_fem(spec: APMDSpec, amb: AMBSpec, drilling, bit: PDCBit, speed: 
                          "status": res.status_text(i)}
         metrics[cand.name] = {"simulated": md, "simulated_time_s": runs.t_end_s,
                               "module_depths_m": [m_.depth for m_ in mods[c]]}
+    # the FEM's rotors start moving with the collar; a lumped kick scenario whose sprung
+    # masses are kicked otherwise starts the two models apart
+    apart = [n for n, sc in runs.scenarios if isinstance(sc, SteadyKick) and
+             (-sc.velocity if sc.sprung_velocity is None else sc.sprung_velocity) != sc.velocity]
     info = {"model": drilling.model, "step_s": FEM_STEP, "module_depth_m": spec.module_depth,
+            "lumped_start_differs": apart,
             "module_spacing_m": spec.module_spacing,
             "module_length_m": float(module_rotor(1.0).length),
             "touchdown_at_m": amb.catcher_clearance, "simulated_time_s": runs.t_end_s,
