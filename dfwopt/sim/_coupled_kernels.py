@@ -1,8 +1,8 @@
 """Compiled (numba) model of the FEM string with flywheel rotors on their magnetic bearings inside
 it, for the time-stepping core; see :mod:`dfwopt.sim.coupled` for the model and the coupling.
 
-The FEM part is :mod:`dfwopt.sim._fem_kernels` unchanged (its right-hand side and hooks, on
-this model's per-run tuple, which carries the FEM's fields and the rotors'). After the FEM
+The FEM part is :mod:`dfwopt.sim._fem_kernels` unchanged: this model's per-run tuple carries the
+FEM's own (``fem``), and its right-hand side and hooks are called on that. After the FEM
 string's RK4 step (the core's ``after_step`` hook) every rotor module takes ``msub`` exact
 loop steps (:func:`dfwopt.sim._rotor_kernels.loop_step`) over it, with the collar's displacement
 at its stations interpolated linearly between the step's ends; the mean bearing force of those
@@ -43,77 +43,69 @@ NREC_MODULE = 10
 
 _ROTOR = ("Phi G0 G1 Gn Gd Yr Yi Cvpa Dvpa Cy Cf Dfu nscale spin vsat isat icur st_x st_z "
           "seed scratch nmod nloop msub cforce stop_at nsf")
-#: the batch: the FEM's (:data:`dfwopt.sim._fem_kernels.Batch`), then the modules' loops per
-#: run ``(P, M, ...)``, their stations ``st_x (M, 2)`` (lateral node of A, B) and ``st_z (M,)``
-#: (axial node), per-run noise seeds and scratch, and the scalars
-Batch = namedtuple("Batch", FK.Batch._fields + tuple(_ROTOR.split()))
-Run = namedtuple("Run", FK.Run._fields + tuple(_ROTOR.split()))
+#: the batch: the FEM's (``fem``, a :data:`dfwopt.sim._fem_kernels.Batch`) and the rotors'
+#: (``rot``, a :data:`Rotors`): the modules' loops per run ``(P, M, ...)``, their stations ``st_x (M, 2)`` (lateral node of A, B) and
+#: ``st_z (M,)`` (axial node), per-run noise seeds and scratch, and the scalars
+Rotors = namedtuple("Rotors", _ROTOR)
+Batch = namedtuple("Batch", "fem rot")
+#: one run: the FEM's own run tuple (``fem``: its hooks and right-hand side are the ones
+#: compiled for :mod:`dfwopt.sim._fem_kernels`, not a second copy), the modules' arrays, and the
+#: core's ``n_blades`` and ``t_judge``
+Run = namedtuple("Run", ("fem",) + tuple(_ROTOR.split()) + ("n_blades", "t_judge"))
 
 
 @njit(cache=True, error_model="numpy")
 def _select(batch, p):
-    b = batch
-    pr = b.par[p]
-    return Run(pr, b.ca[p], b.hook[p], b.AAa, b.bax, b.btor, b.mbax, b.mbtor, b.sb, b.mT,
-               b.cT, b.com, b.om, b.zrow, b.trow, b.mz, b.mt, b.AAl, b.AGl, b.xrow, b.yrow,
-               b.mx, b.my, b.clear, b.rad, b.unb, b.bthx, b.bthy, b.st_node, b.st_k, b.st_c,
-               b.st_cl, b.lp, b.xidx, b.yidx, b.rec_nodes, b.rA, b.rL, pr[FK.P_N],
-               pr[FK.P_TJUDGE], b.Phi[p], b.G0[p], b.G1[p], b.Gn[p], b.Gd[p], b.Yr[p],
-               b.Yi[p], b.Cvpa[p], b.Dvpa[p], b.Cy[p], b.Cf[p], b.Dfu[p], b.nscale[p],
-               b.spin[p], b.vsat[p], b.isat[p], b.icur, b.st_x, b.st_z, b.seed[p],
-               b.scratch[p], b.nmod, b.nloop, b.msub, b.cforce, b.stop_at, b.nsf)
+    b = batch.rot
+    f = FK._select(batch.fem, p)
+    return Run(f, b.Phi[p], b.G0[p], b.G1[p], b.Gn[p], b.Gd[p], b.Yr[p], b.Yi[p], b.Cvpa[p],
+               b.Dvpa[p], b.Cy[p], b.Cf[p], b.Dfu[p], b.nscale[p], b.spin[p], b.vsat[p],
+               b.isat[p], b.icur, b.st_x, b.st_z, b.seed[p], b.scratch[p], b.nmod, b.nloop,
+               b.msub, b.cforce, b.stop_at, b.nsf, f.n_blades, f.t_judge)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _lat(mr, s, n, row_idx, rows):
     """Lateral displacement of node ``n`` (x or y by ``row_idx``/``rows``) from state ``s``."""
-    if mr.rL == 0:
+    f = mr.fem
+    if f.rL == 0:
         return 0.0
-    ol = 2 * mr.rA
+    ol = 2 * f.rA
     i = row_idx[n]
     if i >= 0:
         return s[ol + i]
-    return FK._dot(rows[n], s, ol, mr.rL)
+    return FK._dot(rows[n], s, ol, f.rL)
 
 
 @njit(cache=True, error_model="numpy")
 def stations(mr, s, q, u):
     """The collar's displacement ``[xA, yA, xB, yB, z]`` at module ``q``'s stations (5,)."""
+    f = mr.fem
     for b in range(2):
         n = mr.st_x[q, b]
-        u[2 * b] = _lat(mr, s, n, mr.xidx, mr.xrow)
-        u[2 * b + 1] = _lat(mr, s, n, mr.yidx, mr.yrow)
-    u[4] = FK._dot(mr.zrow[mr.st_z[q]], s, 0, mr.rA)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _fem_run(m):
-    """The FEM's own per-run tuple of a coupled run: the FEM's right-hand side is then the
-    one compiled (and cached) for :mod:`dfwopt.sim._fem_kernels`, not a second copy."""
-    return FK.Run(m.pr, m.ca, m.hook, m.AAa, m.bax, m.btor, m.mbax, m.mbtor, m.sb, m.mT, m.cT,
-                  m.com, m.om, m.zrow, m.trow, m.mz, m.mt, m.AAl, m.AGl, m.xrow, m.yrow, m.mx,
-                  m.my, m.clear, m.rad, m.unb, m.bthx, m.bthy, m.st_node, m.st_k, m.st_c,
-                  m.st_cl, m.lp, m.xidx, m.yidx, m.rec_nodes, m.rA, m.rL, m.n_blades,
-                  m.t_judge)
+        u[2 * b] = _lat(mr, s, n, f.xidx, f.xrow)
+        u[2 * b + 1] = _lat(mr, s, n, f.yidx, f.yrow)
+    u[4] = FK._dot(f.zrow[mr.st_z[q]], s, 0, f.rA)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract", "nsz"})
 def _rhs(mr, t, s, ds, stuck, jptr, k_new, Hx, Hv, Hp, Hw, dt, out):
     """The FEM string's derivative (:func:`dfwopt.sim._fem_kernels._rhs`), plus the modules'
     mean bearing forces of the last step at their station nodes."""
-    FK._rhs(_fem_run(mr), t, s, ds, stuck, jptr, k_new, Hx, Hv, Hp, Hw, dt, out)
+    FK._rhs(mr.fem, t, s, ds, stuck, jptr, k_new, Hx, Hv, Hp, Hw, dt, out)
     if mr.cforce == 0.0:
         return
-    rA, rL = mr.rA, mr.rL
+    f = mr.fem
+    rA, rL = f.rA, f.rL
     blk = mr.nloop + NB
     for q in range(mr.nmod):
         o = mr.nsf + q * blk + mr.nloop + B_F
         if rL > 0:
             for b in range(2):
                 n = mr.st_x[q, b]
-                FK._axpy2(s[o + 2 * b], mr.mx[n], s[o + 2 * b + 1], mr.my[n], ds,
+                FK._axpy2(s[o + 2 * b], f.mx[n], s[o + 2 * b + 1], f.my[n], ds,
                           2 * rA + rL, rL)
-        FK._axpy2(s[o + 4], mr.mz[mr.st_z[q]], 0.0, mr.mz[mr.st_z[q]], ds, rA, rA)
+        FK._axpy2(s[o + 4], f.mz[mr.st_z[q]], 0.0, f.mz[mr.st_z[q]], ds, rA, rA)
 
 
 @njit(cache=True, error_model="numpy")
@@ -212,8 +204,8 @@ def _after_step(mr, t, h, s, out):
 
 @njit(cache=True, error_model="numpy")
 def _record(mr, rec, ir, t, s, ds, out, phi, w):
-    FK._record(_fem_run(mr), rec, ir, t, s, ds, out, phi, w)
-    c0 = FK.NREC0 + 3 * mr.rec_nodes.shape[0]
+    FK._record(mr.fem, rec, ir, t, s, ds, out, phi, w)
+    c0 = FK.NREC0 + 3 * mr.fem.rec_nodes.shape[0]
     n = mr.nloop
     blk = n + NB
     u = mr.scratch[0:5]
@@ -230,19 +222,54 @@ def _record(mr, rec, ir, t, s, ds, out, phi, w):
             rec[c0 + NREC_MODULE * q + 5 + j, ir] = x[mr.icur[q, j]]
 
 
+# the FEM's hooks on the FEM's own run tuple (calls of their compiled, cached code)
+@njit(cache=True, error_model="numpy")
+def _bit_motion(mr, t, s, stuck):
+    return FK._bit_motion(mr.fem, t, s, stuck)
+
+
+@njit(cache=True, error_model="numpy")
+def _window_motion(mr, s):
+    return FK._window_motion(mr.fem, s)
+
+
+@njit(cache=True, error_model="numpy")
+def _extra_window(mr, acc, first, k, k_half, s, out):
+    FK._extra_window(mr.fem, acc, first, k, k_half, s, out)
+
+
+@njit(cache=True, error_model="numpy")
+def _stop_bit(mr, t, s):
+    FK._stop_bit(mr.fem, t, s)
+
+
+@njit(cache=True, error_model="numpy")
+def _set_bit_angle(mr, t, s, phi):
+    FK._set_bit_angle(mr.fem, t, s, phi)
+
+
+@njit(cache=True, error_model="numpy")
+def _limit_status(mr, s, out):
+    return FK._limit_status(mr.fem, s, out)
+
+
 _core.bind(Batch, select=_select)
-_core.bind(Run, rhs=_rhs_hook, bit_motion=FK._bit_motion, window_motion=FK._window_motion,
-           extra_window=FK._extra_window, record=_record, stop_bit=FK._stop_bit,
-           set_bit_angle=FK._set_bit_angle, limit_status=FK._limit_status,
-           after_step=_after_step)
+_core.bind(Run, rhs=_rhs_hook, bit_motion=_bit_motion, window_motion=_window_motion,
+           extra_window=_extra_window, record=_record, stop_bit=_stop_bit,
+           set_bit_angle=_set_bit_angle, limit_status=_limit_status, after_step=_after_step)
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def integrate(batch, io, g):
     """The core over the runs of ``batch`` in parallel threads
     (:func:`dfwopt.sim._core.run_one`)."""
+    _runs(batch.fem, batch.rot, io, g)  # a parallel loop's tuples must be its arguments
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def _runs(fem, rot, io, g):
     for p in prange(io.state.shape[0]):
-        _core.run_one(batch, p, io, g)
+        _core.run_one(Batch(fem, rot), p, io, g)
 
 
 def simulate_batch(par, state0, stuck0, dt, grid_steps, L, shared, ca, hook, rotor, *,
@@ -250,10 +277,11 @@ def simulate_batch(par, state0, stuck0, dt, grid_steps, L, shared, ca, hook, rot
     """Integrate P runs (:func:`dfwopt.sim._fem_kernels.simulate_batch` with the modules'
     arrays ``rotor``, by the names of :data:`Batch` after the FEM's). Returns (rec, acc,
     status, RunState or None)."""
-    batch = Batch(par=par, ca=ca, hook=hook, **shared, **rotor)
+    fem = FK.Batch(par=par, ca=ca, hook=hook, **shared)
+    batch = Batch(fem=fem, rot=Rotors(**rotor))
     M = int(rotor["nmod"])
     return _core.integrate(integrate, batch, par.shape[0], state0, stuck0, grid_steps, dt,
-                           nout=FK.O_FN + batch.zrow.shape[0], nacc=_core.NACC + FK.NX,
-                           nch=FK.NREC0 + 3 * batch.rec_nodes.shape[0] + NREC_MODULE * M,
+                           nout=FK.O_FN + fem.zrow.shape[0], nacc=_core.NACC + FK.NX,
+                           nch=FK.NREC0 + 3 * fem.rec_nodes.shape[0] + NREC_MODULE * M,
                            L=L, hist0=hist0, start=start, keep_state=keep_state,
                            drive=par[:, [FK.P_TH0, FK.P_RAMP]])
