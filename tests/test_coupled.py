@@ -33,8 +33,10 @@ MODULES = (_module(5.0), _module(9.0))
 
 @pytest.fixture(scope="module")
 def sm():
+    # nodes at the stations and at the rotors' centres of mass (to record the motion there)
     spec = fem.seed_bha_spec(n_elements=8, bit_lateral="free",
-                             station_depths=coupled.station_depths(MODULES))
+                             station_depths=coupled.station_depths(MODULES)
+                             + tuple(m.depth for m in MODULES))
     return fem_sim.prepare(fem.assemble(spec), lateral=True)
 
 
@@ -57,13 +59,34 @@ def test_stations_are_nodes_of_the_mesh_and_never_snap(sm):
     for m in MODULES:
         a, b = m.stations()
         assert a - b == pytest.approx(ROTOR.bearing_a_position - ROTOR.bearing_b_position)
-        for h in (a, b, m.depth):
+        for h in (a, b):
             assert np.min(np.abs(z - h)) < 1e-9
     with pytest.raises(ValueError, match=r"station_depths\[0\]"):
         fem.assemble(fem.seed_bha_spec(n_elements=4, station_depths=(1e4,)))
-    bare = fem_sim.prepare(fem.assemble(fem.seed_bha_spec(n_elements=4)), lateral=True)
-    with pytest.raises(ValueError, match="no node at the bearing station"):
-        coupled.simulate(bare, RollerConeBit(), [W], modules=MODULES, t_end=0.01)
+
+
+def test_station_rows_are_the_nodes_rows_there_and_the_shape_functions_between(sm):
+    """At a node the row is that node's; between nodes it reproduces a rigid tilt of the collar
+    exactly (u_x = z theta, theta_y = theta) and a linear axial field."""
+    model = sm.model
+    n = model.node_at(9.0)
+    rx, ry, rz = coupled.station_rows(sm, float(model.node_depths[n]))
+    assert np.allclose(rx, sm.xrow[n]) and np.allclose(ry, sm.yrow[n])
+    assert np.allclose(rz, sm.zrow[n])
+    # an unloaded collar free at both ends tilted rigidly: u_x = z theta, u_y = -z theta at
+    # every node (unloaded: a tilt under axial load is not free of the geometric stiffness)
+    free = fem_sim.prepare(fem.assemble(fem.seed_bha_spec(
+        n_elements=8, bit_lateral="free", top_lateral="free",
+        axial_load=fem.AxialLoad(geometric_stiffness=False))), lateral=True)
+    theta, zf = 1e-4, free.model.node_depths
+    rows = np.vstack([free.xrow, free.yrow])
+    lat = np.linalg.lstsq(rows, np.concatenate([theta * zf, -theta * zf]), rcond=None)[0]
+    for h in (3.3, 7.0, 200.0):
+        rx, ry, _ = coupled.station_rows(free, h)
+        assert rx @ lat == pytest.approx(theta * h, rel=1e-9)
+        assert ry @ lat == pytest.approx(-theta * h, rel=1e-9)
+    with pytest.raises(ValueError, match="outside the string"):
+        coupled.station_rows(sm, -1.0)
 
 
 def test_without_the_bearing_forces_the_bha_is_the_fem_alone(one_way):

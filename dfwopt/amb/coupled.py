@@ -70,7 +70,7 @@ def fem_levitation(spec: AMBSpec, rotor, cand: Candidate, drilling, *,
     if b < 0 or a > top:
         raise ValueError(f"amb.module_depth: {spec.module_depth:g} m puts the bearings at "
                          f"{b:.3g}-{a:.3g} m, outside the string (0-{top:.4g} m above the bit)")
-    model = drilling.fem_model(station_depths=coupled.station_depths([mod]))
+    model = drilling.fem_model()
     sm = fem_sim.prepare(model, cutoff_hz=drilling.fem.cutoff, lateral=True)
     bit = replace(drilling.roller_cone, formation_stiffness=spec.formation_stiffness)
     duration = min(spec.duration, QUICK_FEM_DURATION_S) if quick else spec.duration

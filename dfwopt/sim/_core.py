@@ -220,12 +220,27 @@ def after_step(mr, t, h, s, out):
     return _PY_HOOKS["after_step"][type(mr)](mr, t, h, s, out)
 
 
+def before_step(mr, t, h, s, ds, out):
+    """The model's own update at the start of the step from ``t`` by ``h`` [s], after the
+    derivative ``ds`` at ``t`` (RK4's first stage, which the hook may correct) and before the
+    other stages (a subsystem stepped exactly over the step ahead of the RK4 stages, such as
+    the rotor loops of :mod:`dfwopt.sim.coupled` with their forces on the string); returns a
+    status. Optional: a model that binds none gets :func:`_no_before_step`."""
+    return _PY_HOOKS["before_step"][type(mr)](mr, t, h, s, ds, out)
+
+
 _STUBS = {f.__name__: f for f in (select, rhs, bit_motion, window_motion, extra_window, record,
-                                  stop_bit, set_bit_angle, limit_status, after_step)}
+                                  stop_bit, set_bit_angle, limit_status, after_step,
+                                  before_step)}
 
 
 @njit(inline="always", error_model="numpy")
 def _no_after_step(mr, t, h, s, out):
+    return STATUS_OK
+
+
+@njit(inline="always", error_model="numpy")
+def _no_before_step(mr, t, h, s, ds, out):
     return STATUS_OK
 
 
@@ -236,8 +251,8 @@ def bind(cls, **hooks):
     A hook's code is inlined into the core (numba IR) and so compiled with the core's flags:
     the lumped model's short hooks then cost what one hand-written loop costs. A hook that
     needs flags of its own (the FEM's fastmath right-hand side) calls a jitted function."""
-    if "rhs" in hooks and "after_step" not in hooks:
-        hooks = dict(hooks, after_step=_no_after_step)
+    if "rhs" in hooks:
+        hooks = dict({"after_step": _no_after_step, "before_step": _no_before_step}, **hooks)
     for name, impl in hooks.items():
         if name not in _STUBS:
             raise ValueError(f"{name}: not a hook of the core (one of {sorted(_STUBS)})")
@@ -567,6 +582,10 @@ def run_one(batch, p, io, g):
                 record(m, rec, ir, t, s, kk[0], out, phi, w)
                 ir += 1
             if k == k_end:
+                last = True
+                break
+            st = before_step(m, t, h, s, kk[0], out)
+            if st != STATUS_OK:
                 last = True
                 break
             stage += 1

@@ -2,16 +2,22 @@
 it, for the time-stepping core; see :mod:`dfwopt.sim.coupled` for the model and the coupling.
 
 The FEM part is :mod:`dfwopt.sim._fem_kernels` unchanged: this model's per-run tuple carries the
-FEM's own (``fem``), and its right-hand side and hooks are called on that. After the FEM
-string's RK4 step (the core's ``after_step`` hook) every rotor module takes ``msub`` exact
-loop steps (:func:`dfwopt.sim._rotor_kernels.loop_step`) over it, with the collar's displacement
-at its stations interpolated linearly between the step's ends; the mean bearing force of those
-sub-steps acts on the collar's station nodes over the next FEM step (the rotor lags the collar
-by nothing, the collar feels the rotor one step late).
+FEM's own (``fem``), and its right-hand side and hooks are called on that. Every rotor module
+takes ``msub`` exact loop steps (:func:`dfwopt.sim._rotor_kernels.loop_step`) per FEM step,
+with the collar's displacement at its stations (rows of the reduced coordinates, interpolated
+inside an element by its shape functions) a first-order hold over the step:
+
+* forces on (two-way): at the step's start, after RK4's first stage (the core's
+  ``before_step``), on the collar's motion predicted to second order from that stage
+  (``u + h v + h^2 a / 2``); the mean bearing force of those sub-steps then acts on the collar
+  through the whole step (the first stage corrected for it). The rotor sees the collar's
+  motion to O(h^3) per step and the collar feels the rotor's force over the same step;
+* forces off (one way): after the step (``after_step``), on the collar's motion between the
+  step's ends as it was: the rotor on a prescribed base motion, exactly.
 
 Per module ``q`` the state after the FEM's ``2 (rA + rL)`` coordinates holds (offsets in
 ``NB + n``): the loop state (``n``), then :data:`B_F` the mean force on the collar (5), the
-station displacement at the last step's end :data:`B_U` (5), and the running peaks of the
+station displacement at the last step's end :data:`B_U` (5, one way), and the running peaks of the
 relative displacement :data:`B_PREL` (5), of the orbit radius at A and B :data:`B_PORB` (2),
 the current, the amplifier voltage and its demand (5 each), the saturated sub-steps
 :data:`B_NSAT` and the touchdown time :data:`B_TTD` (-1: none). RK4 leaves them as they
@@ -41,11 +47,13 @@ B_F, B_U, B_PREL, B_PORB, B_PI, B_PVPA, B_PVDEM, B_NSAT, B_TTD, NB = (
 #: recorded channels per module after the FEM's: relative displacement (5), coil current (5)
 NREC_MODULE = 10
 
-_ROTOR = ("Phi G0 G1 Gn Gd Yr Yi Cvpa Dvpa Cy Cf Dfu nscale spin vsat isat icur st_x st_z "
-          "seed scratch nmod nloop msub cforce stop_at nsf")
+_ROTOR = ("Phi G0 G1 Gn Gd Yr Yi Cvpa Dvpa Cy Cf Dfu nscale spin vsat isat icur sx sy sz msx "
+          "msy msz seed scratch nmod nloop msub cforce stop_at nsf")
 #: the batch: the FEM's (``fem``, a :data:`dfwopt.sim._fem_kernels.Batch`) and the rotors'
-#: (``rot``, a :data:`Rotors`): the modules' loops per run ``(P, M, ...)``, their stations ``st_x (M, 2)`` (lateral node of A, B) and
-#: ``st_z (M,)`` (axial node), per-run noise seeds and scratch, and the scalars
+#: (``rot``, a :data:`Rotors`): the modules' loops per run ``(P, M, ...)``, their station rows
+#: ``sx, sy (M, 2, rL)`` (x, y at A and B) and ``sz (M, rA)`` (u_z) with their images through
+#: M^-1 (``msx``, ``msy``, ``msz``: the accelerations of unit forces there), per-run noise seeds
+#: and scratch (50 + n), and the scalars
 Rotors = namedtuple("Rotors", _ROTOR)
 Batch = namedtuple("Batch", "fem rot")
 #: one run: the FEM's own run tuple (``fem``: its hooks and right-hand side are the ones
@@ -60,52 +68,52 @@ def _select(batch, p):
     f = FK._select(batch.fem, p)
     return Run(f, b.Phi[p], b.G0[p], b.G1[p], b.Gn[p], b.Gd[p], b.Yr[p], b.Yi[p], b.Cvpa[p],
                b.Dvpa[p], b.Cy[p], b.Cf[p], b.Dfu[p], b.nscale[p], b.spin[p], b.vsat[p],
-               b.isat[p], b.icur, b.st_x, b.st_z, b.seed[p], b.scratch[p], b.nmod, b.nloop,
+               b.isat[p], b.icur, b.sx, b.sy, b.sz, b.msx, b.msy, b.msz, b.seed[p],
+               b.scratch[p], b.nmod, b.nloop,
                b.msub, b.cforce, b.stop_at, b.nsf, f.n_blades, f.t_judge)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _lat(mr, s, n, row_idx, rows):
-    """Lateral displacement of node ``n`` (x or y by ``row_idx``/``rows``) from state ``s``."""
-    f = mr.fem
-    if f.rL == 0:
-        return 0.0
-    ol = 2 * f.rA
-    i = row_idx[n]
-    if i >= 0:
-        return s[ol + i]
-    return FK._dot(rows[n], s, ol, f.rL)
-
-
 @njit(cache=True, error_model="numpy")
-def stations(mr, s, q, u):
-    """The collar's displacement ``[xA, yA, xB, yB, z]`` at module ``q``'s stations (5,)."""
+def stations(mr, s, q, u, off_a, off_l):
+    """The collar's ``[xA, yA, xB, yB, z]`` at module ``q``'s stations (5,) from the reduced
+    coordinates in ``s`` at ``off_a`` (axial-torsional) and ``off_l`` (lateral): the state's
+    displacements (``0``, ``2 rA``), its velocities (``rA``, ``2 rA + rL``) or, from a
+    derivative, its velocities and accelerations."""
     f = mr.fem
     for b in range(2):
-        n = mr.st_x[q, b]
-        u[2 * b] = _lat(mr, s, n, f.xidx, f.xrow)
-        u[2 * b + 1] = _lat(mr, s, n, f.yidx, f.yrow)
-    u[4] = FK._dot(f.zrow[mr.st_z[q]], s, 0, f.rA)
+        if f.rL > 0:
+            u[2 * b] = FK._dot(mr.sx[q, b], s, off_l, f.rL)
+            u[2 * b + 1] = FK._dot(mr.sy[q, b], s, off_l, f.rL)
+        else:
+            u[2 * b] = 0.0
+            u[2 * b + 1] = 0.0
+    u[4] = FK._dot(mr.sz[q], s, off_a, f.rA)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _apply(mr, q, F, ds, scale):
+    """``ds`` += ``scale`` times the accelerations of the collar under the forces ``F`` (5,) at
+    module ``q``'s stations (the transposed station rows through M^-1)."""
+    f = mr.fem
+    rA, rL = f.rA, f.rL
+    if rL > 0:
+        for b in range(2):
+            FK._axpy2(scale * F[2 * b], mr.msx[q, b], scale * F[2 * b + 1], mr.msy[q, b], ds,
+                      2 * rA + rL, rL)
+    FK._axpy2(scale * F[4], mr.msz[q], 0.0, mr.msz[q], ds, rA, rA)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract", "nsz"})
 def _rhs(mr, t, s, ds, stuck, jptr, k_new, Hx, Hv, Hp, Hw, dt, out):
     """The FEM string's derivative (:func:`dfwopt.sim._fem_kernels._rhs`), plus the modules'
-    mean bearing forces of the last step at their station nodes."""
+    mean bearing forces over the step at their stations."""
     FK._rhs(mr.fem, t, s, ds, stuck, jptr, k_new, Hx, Hv, Hp, Hw, dt, out)
     if mr.cforce == 0.0:
         return
-    f = mr.fem
-    rA, rL = f.rA, f.rL
     blk = mr.nloop + NB
     for q in range(mr.nmod):
         o = mr.nsf + q * blk + mr.nloop + B_F
-        if rL > 0:
-            for b in range(2):
-                n = mr.st_x[q, b]
-                FK._axpy2(s[o + 2 * b], f.mx[n], s[o + 2 * b + 1], f.my[n], ds,
-                          2 * rA + rL, rL)
-        FK._axpy2(s[o + 4], f.mz[mr.st_z[q]], 0.0, f.mz[mr.st_z[q]], ds, rA, rA)
+        _apply(mr, q, s[o:o + 5], ds, 1.0)
 
 
 @njit(cache=True, error_model="numpy")
@@ -114,92 +122,137 @@ def _rhs_hook(mr, t, s, ds, stuck, jptr, k_new, Hx, Hv, Hp, Hw, dt, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _modules_step(mr, t, h, s):
-    """Every module's ``msub`` exact loop steps over the FEM step from ``t`` by ``h``
-    (module docstring); returns a status."""
+def _module_step(mr, q, t, h, s, u0, u1):
+    """Module ``q``'s ``msub`` exact loop steps from ``t`` by ``h`` with the collar's station
+    motion linear from ``u0`` to ``u1`` (5,) (module docstring): its state, peaks and the mean
+    force on the collar ``B_F`` in ``s``. Returns a status."""
     n = mr.nloop
     blk = n + NB
     m = mr.msub
     hr = h / m
     w = mr.scratch
-    u1 = w[0:5]
-    ua = w[5:10]
-    ub = w[10:15]
-    nz = w[15:20]
-    d = w[20:25]
-    yr = w[25:30]
-    fsum = w[30:35]
-    xn = w[35:35 + n]
+    ua = w[20:25]
+    ub = w[25:30]
+    nz = w[30:35]
+    d = w[35:40]
+    yr = w[40:45]
+    fsum = w[45:50]
+    xn = w[50:50 + n]
     k0 = int(round(t / h)) * m
+    o = mr.nsf + q * blk
+    x = s[o:o + n]
+    b = s[o + n:o + blk]
+    if b[B_TTD] >= 0.0:  # on its catcher bearings: out of the loop (module docstring)
+        return STATUS_OK
+    for j in range(5):
+        fsum[j] = 0.0
+    landed = False
+    Phi, G0, G1, Gn, Gd = mr.Phi[q], mr.G0[q], mr.G1[q], mr.Gn[q], mr.Gd[q]
+    Cy, Cf, Dfu, Cv, Dv = mr.Cy[q], mr.Cf[q], mr.Dfu[q], mr.Cvpa[q], mr.Dvpa[q]
+    icur = mr.icur[q]
+    sc = mr.nscale[q]
+    noisy = sc[0] != 0.0 or sc[4] != 0.0
+    for i in range(m):
+        a0 = i / m
+        a1 = (i + 1) / m
+        for j in range(5):
+            ua[j] = u0[j] + a0 * (u1[j] - u0[j])
+            ub[j] = u0[j] + a1 * (u1[j] - u0[j])
+            nz[j] = 0.0
+        if noisy:
+            key = (np.uint64(mr.seed) * np.uint64(0x100000001B3)
+                   + np.uint64(q) * np.uint64(0x9E3779B1) + np.uint64(k0 + i))
+            RK.gauss5(key, nz)
+            for j in range(5):
+                nz[j] *= sc[j]
+        if RK.amplifier(x, nz, Cv, Dv, icur, mr.vsat[q], mr.isat[q], d, b[B_PI:B_PI + 5],
+                        b[B_PVPA:B_PVPA + 5], b[B_PVDEM:B_PVDEM + 5]):
+            b[B_NSAT] += 1.0
+        RK.relative_displacement(x, ua, Cy, yr)
+        big = False
+        for j in range(5):
+            v = abs(yr[j])
+            if v > b[B_PREL + j]:
+                b[B_PREL + j] = v
+            if not (v < mr.stop_at):
+                big = True
+            f = Dfu[j, 0] * ua[0] + Dfu[j, 1] * ua[1] + Dfu[j, 2] * ua[2] + \
+                Dfu[j, 3] * ua[3] + Dfu[j, 4] * ua[4]
+            row = Cf[j]
+            for k in range(n):
+                f += row[k] * x[k]
+            fsum[j] += f
+        for bb in range(2):
+            r = math.sqrt(yr[2 * bb] ** 2 + yr[2 * bb + 1] ** 2)
+            if r > b[B_PORB + bb]:
+                b[B_PORB + bb] = r
+        if big:
+            b[B_TTD] = t + i * hr
+            landed = True
+            break
+        RK.loop_step(Phi, G0, G1, Gn, Gd, mr.Yr[q], mr.Yi[q], mr.spin[q] * (t + i * hr),
+                     x, xn, ua, ub, nz, d, icur, mr.isat[q])
+    for j in range(5):
+        b[B_F + j] = 0.0 if landed else -fsum[j] / m  # the reaction on the collar
+    for k in range(n):
+        if not math.isfinite(x[k]):
+            return STATUS_BLOWUP
+    return STATUS_OK
+
+
+@njit(cache=True, error_model="numpy")
+def _before_step(mr, t, h, s, ds, out):
+    """Forces on: every module steps over the coming FEM step first, on the collar's motion
+    predicted to second order from the step's start (``u + h v + h^2 a / 2``, ``a`` from the
+    first RK4 stage ``ds``); its mean force then acts through the step, and the first stage
+    is corrected for it (module docstring)."""
+    if mr.cforce == 0.0 or mr.nmod == 0:
+        return STATUS_OK
+    f = mr.fem
+    rA, rL = f.rA, f.rL
+    w = mr.scratch
+    u0 = w[0:5]
+    u1 = w[5:10]
+    acc = w[10:15]
+    df = w[15:20]
+    blk = mr.nloop + NB
     for q in range(mr.nmod):
-        o = mr.nsf + q * blk
-        x = s[o:o + n]
-        b = s[o + n:o + blk]
-        if b[B_TTD] >= 0.0:  # on its catcher bearings: out of the loop (module docstring)
-            continue
-        stations(mr, s, q, u1)
+        stations(mr, s, q, u0, 0, 2 * rA)
+        stations(mr, s, q, u1, rA, 2 * rA + rL)        # velocity
+        stations(mr, ds, q, acc, rA, 2 * rA + rL)      # acceleration
         for j in range(5):
-            fsum[j] = 0.0
-        landed = False
-        Phi, G0, G1, Gn, Gd = mr.Phi[q], mr.G0[q], mr.G1[q], mr.Gn[q], mr.Gd[q]
-        Cy, Cf, Dfu, Cv, Dv = mr.Cy[q], mr.Cf[q], mr.Dfu[q], mr.Cvpa[q], mr.Dvpa[q]
-        icur = mr.icur[q]
-        sc = mr.nscale[q]
-        noisy = sc[0] != 0.0 or sc[4] != 0.0
-        for i in range(m):
-            a0 = i / m
-            a1 = (i + 1) / m
-            for j in range(5):
-                ua[j] = b[B_U + j] + a0 * (u1[j] - b[B_U + j])
-                ub[j] = b[B_U + j] + a1 * (u1[j] - b[B_U + j])
-                nz[j] = 0.0
-            if noisy:
-                key = (np.uint64(mr.seed) * np.uint64(0x100000001B3)
-                       + np.uint64(q) * np.uint64(0x9E3779B1) + np.uint64(k0 + i))
-                RK.gauss5(key, nz)
-                for j in range(5):
-                    nz[j] *= sc[j]
-            if RK.amplifier(x, nz, Cv, Dv, icur, mr.vsat[q], mr.isat[q], d, b[B_PI:B_PI + 5],
-                            b[B_PVPA:B_PVPA + 5], b[B_PVDEM:B_PVDEM + 5]):
-                b[B_NSAT] += 1.0
-            RK.relative_displacement(x, ua, Cy, yr)
-            big = False
-            for j in range(5):
-                v = abs(yr[j])
-                if v > b[B_PREL + j]:
-                    b[B_PREL + j] = v
-                if not (v < mr.stop_at):
-                    big = True
-                f = Dfu[j, 0] * ua[0] + Dfu[j, 1] * ua[1] + Dfu[j, 2] * ua[2] + \
-                    Dfu[j, 3] * ua[3] + Dfu[j, 4] * ua[4]
-                row = Cf[j]
-                for k in range(n):
-                    f += row[k] * x[k]
-                fsum[j] += f
-            for bb in range(2):
-                r = math.sqrt(yr[2 * bb] ** 2 + yr[2 * bb + 1] ** 2)
-                if r > b[B_PORB + bb]:
-                    b[B_PORB + bb] = r
-            if big:
-                b[B_TTD] = t + i * hr
-                landed = True
-                break
-            RK.loop_step(Phi, G0, G1, Gn, Gd, mr.Yr[q], mr.Yi[q], mr.spin[q] * (t + i * hr),
-                         x, xn, ua, ub, nz, d, icur, mr.isat[q])
+            u1[j] = u0[j] + h * u1[j] + 0.5 * h * h * acc[j]
+        o = mr.nsf + q * blk + mr.nloop + B_F
         for j in range(5):
-            b[B_F + j] = 0.0 if landed else -fsum[j] / m  # the reaction on the collar
-            b[B_U + j] = u1[j]
-        for k in range(n):
-            if not math.isfinite(x[k]):
-                return STATUS_BLOWUP
+            df[j] = s[o + j]
+        st = _module_step(mr, q, t, h, s, u0, u1)
+        if st != STATUS_OK:
+            return st
+        for j in range(5):
+            df[j] = s[o + j] - df[j]
+        _apply(mr, q, df, ds, 1.0)
     return STATUS_OK
 
 
 @njit(cache=True, error_model="numpy")
 def _after_step(mr, t, h, s, out):
-    if mr.nmod == 0:
+    """Forces off: every module steps over the FEM step just taken, on the collar's motion
+    linear between its ends (one way, exact)."""
+    if mr.cforce != 0.0 or mr.nmod == 0:
         return STATUS_OK
-    return _modules_step(mr, t, h, s)
+    f = mr.fem
+    w = mr.scratch
+    u1 = w[5:10]
+    blk = mr.nloop + NB
+    for q in range(mr.nmod):
+        stations(mr, s, q, u1, 0, 2 * f.rA)
+        o = mr.nsf + q * blk + mr.nloop
+        st = _module_step(mr, q, t, h, s, s[o + B_U:o + B_U + 5], u1)
+        for j in range(5):
+            s[o + B_U + j] = u1[j]
+        if st != STATUS_OK:
+            return st
+    return STATUS_OK
 
 
 @njit(cache=True, error_model="numpy")
@@ -212,7 +265,7 @@ def _record(mr, rec, ir, t, s, ds, out, phi, w):
     for q in range(mr.nmod):
         o = mr.nsf + q * blk
         x = s[o:o + n]
-        stations(mr, s, q, u)
+        stations(mr, s, q, u, 0, 2 * mr.fem.rA)
         for j in range(5):
             v = -u[j]
             row = mr.Cy[q, j]
@@ -256,7 +309,8 @@ def _limit_status(mr, s, out):
 _core.bind(Batch, select=_select)
 _core.bind(Run, rhs=_rhs_hook, bit_motion=_bit_motion, window_motion=_window_motion,
            extra_window=_extra_window, record=_record, stop_bit=_stop_bit,
-           set_bit_angle=_set_bit_angle, limit_status=_limit_status, after_step=_after_step)
+           set_bit_angle=_set_bit_angle, limit_status=_limit_status, after_step=_after_step,
+           before_step=_before_step)
 
 
 @njit(cache=True, error_model="numpy")

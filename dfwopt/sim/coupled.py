@@ -5,9 +5,12 @@ elements, its bit, wellbore contact and unbalance) and :mod:`dfwopt.sim.levitati
 flexible rotor on its 5-axis AMB loop, seed sec 2.3 and 5.4) simulate apart. Each
 :class:`RotorModule` hangs at a height in the collar (its rotor's centre of mass above the bit):
 
-* the **stations**: radial bearing A (above the centre of mass) and B (below it) sit at nodes of
-  the FEM mesh (:func:`station_depths`, passed to the mesh as ``FEMSpec.station_depths``); the
-  axial bearing reads the collar's u_z at B's node. The loop's stator displacement ``u`` of
+* the **stations**: radial bearing A (above the centre of mass) and B (below it) read the
+  collar's displacement at their heights through the FEM's own interpolation
+  (:func:`station_rows`: a node's rows at a node, the element's shape functions between
+  nodes, so the mesh needs no nodes there; :func:`station_depths` gives the heights for a mesh
+  refined there, ``FEMSpec.station_depths``, at the price of a shorter FEM step); the axial
+  bearing reads the collar's u_z at B. The loop's stator displacement ``u`` of
   axis ``j`` is the collar's displacement at that station, so the relative displacement the
   sensors and the air gaps see is the rotor's minus the collar's *there*: the collar's tilt and
   bending between A and B are in it. (The loop's sensors read the stator at their actuator's
@@ -15,7 +18,8 @@ flexible rotor on its 5-axis AMB loop, seed sec 2.3 and 5.4) simulate apart. Eac
   a sensor and its actuator bend the collar by nothing measurable.)
 * the **forces** act both ways: the bearing force on the rotor (coil current and the gap's
   negative stiffness, :func:`~dfwopt.models.rotor.loop.closed_loop`'s ``force`` output) acts on
-  the collar's station nodes with the opposite sign.
+  the collar at the stations with the opposite sign (through the transposed rows: the
+  consistent load of a point force).
 * the **rotor** is the loop's own model: rigid or the modally reduced flexible rotor (its
   bending modes above ``FlexibleRotor.cutoff_hz`` reduced away), gyroscopics at the spin
   speed, unbalance, cross-coupled stiffness, sensor noise, amplifier saturation and the current
@@ -28,10 +32,13 @@ loop's bandwidth of hundreds of Hz, is left out, as in :mod:`dfwopt.sim.levitati
 spins in the sense of the drilling rotation.
 
 Time stepping (:mod:`dfwopt.sim._coupled_kernels`). The FEM string takes its RK4 steps of
-:func:`dfwopt.sim.fem.default_step`; after each, every rotor loop takes ``substeps`` exact
+:func:`dfwopt.sim.fem.default_step`; over each, every rotor loop takes ``substeps`` exact
 steps (:mod:`dfwopt.sim._rotor_kernels`: the unbalance exact, the collar's motion a
-first-order hold, saturation held per sub-step) and the mean bearing force of those sub-steps
-acts on the collar over the next step. The loop's electronics (microsecond time constants) and
+first-order hold, saturation held per sub-step). Two-way, the loops step first, on the collar's
+motion predicted to second order from the step's start, and their mean bearing force acts on
+the collar through the same step (the rotor's input is right to O(h^3) per step; a force that
+lagged one step behind would add damping of first order in the step); one way, the loops step
+after the string, on its motion as it was. The loop's electronics (microsecond time constants) and
 the rotor's kept bending modes therefore cost nothing in the FEM's step; the sub-step is there
 to resolve the spin period for the amplifier's saturation and the peaks (``rotor_step``,
 default :data:`DEFAULT_ROTOR_STEP`, an eighth of the 500 Hz spin period or less).
@@ -39,8 +46,8 @@ default :data:`DEFAULT_ROTOR_STEP`, an eighth of the 500 Hz spin period or less)
 ``forces=False`` leaves the collar without the bearing forces: the BHA then runs exactly as
 :func:`dfwopt.sim.fem.simulate` (a test, to 1e-9), and each rotor exactly as
 :func:`dfwopt.sim.levitation.simulate` on the collar's recorded station motion (a test).
-``collar="rigid"`` feeds both bearings of a module the translation of the node nearest its
-centre of mass (no tilt, no bending): the lumped model's view, on the same run, which is how the
+``collar="rigid"`` feeds both bearings of a module the collar's translation at its centre of
+mass (no tilt, no bending): the lumped model's view, on the same run, which is how the
 report says what the collar's tilt and bending add.
 """
 from __future__ import annotations
@@ -55,7 +62,8 @@ from dfwopt.sim import _coupled_kernels as CK
 from dfwopt.sim import fem as fem_sim
 from dfwopt.sim.levitation import discretise, initial_state, noise_scale, unbalance_increment
 
-__all__ = ["RotorModule", "CoupledResult", "station_depths", "simulate", "DEFAULT_ROTOR_STEP",
+__all__ = ["RotorModule", "CoupledResult", "station_depths", "station_rows", "simulate",
+           "DEFAULT_ROTOR_STEP",
            "COLLARS"]
 
 #: Default longest sub-step of the rotor loops [s]: 16 per period of a 30,000 rpm spin
@@ -118,11 +126,11 @@ class RotorModule:
 
 
 def station_depths(modules) -> tuple[float, ...]:
-    """The heights above the bit [m] that the FEM mesh needs as nodes: every module's bearing
-    stations and its centre of mass (``FEMSpec.station_depths``)."""
+    """Every module's bearing stations [m above the bit], for a mesh with nodes there
+    (``FEMSpec.station_depths``; not needed: :func:`station_rows` interpolates)."""
     out = []
     for m in modules:
-        out += [*m.stations(), m.depth]
+        out += list(m.stations())
     return tuple(out)
 
 
@@ -175,23 +183,58 @@ class CoupledResult:
                 "touchdown": bool(np.isfinite(self.touchdown_time_s[p, q]))}
 
 
-def _module_nodes(model, modules, collar):
-    """``st_x (M, 2)`` lateral nodes of A and B, ``st_z (M,)`` the axial node (B's)."""
-    st_x = np.zeros((len(modules), 2), np.int64)
-    st_z = np.zeros(len(modules), np.int64)
+def station_rows(sm: fem_sim.SimModel, depth: float):
+    """Rows ``(rx, ry, rz)`` of the reduced coordinates giving the collar's u_x, u_y (lateral
+    block, ``(rL,)``) and u_z (axial-torsional block, ``(rA,)``) at height ``depth`` [m] above
+    the bit: a node's own rows at a node, inside an element its shape functions (cubic
+    Hermite in bending, the Euler-Bernoulli limit of the element's Timoshenko interpolation;
+    linear axially). The assembly's z points downhole, so in the height ``h`` above the bit
+    ``theta_y = -du_x/dh`` and ``theta_x = du_y/dh``."""
+    model = sm.model
+    z = model.node_depths
+    if not 0.0 <= depth <= z[-1] * (1 + 1e-12):
+        raise ValueError(f"depth: {depth:g} m is outside the string (0-{z[-1]:.4g} m above the "
+                         "bit)")
+    e = int(np.clip(np.searchsorted(z, depth, side="right") - 1, 0, z.size - 2))
+    L = float(z[e + 1] - z[e])
+    xi = (depth - z[e]) / L
+    H = (1 - 3 * xi**2 + 2 * xi**3, L * (xi - 2 * xi**2 + xi**3), 3 * xi**2 - 2 * xi**3,
+         L * (-xi**2 + xi**3))
+    rL = sm.rL
+
+    def lat(u_name, th_name, sign):
+        r = np.zeros(rL)
+        for k, (node, name, w) in enumerate(((e, u_name, H[0]), (e, th_name, sign * H[1]),
+                                             (e + 1, u_name, H[2]),
+                                             (e + 1, th_name, sign * H[3]))):
+            i = model.dof_map[node, ("u_x", "u_y", "u_z", "theta_x", "theta_y",
+                                     "theta_z").index(name)]
+            if i >= 0 and rL and w != 0.0:
+                r += w * sm.Tl[i]
+        return r
+    rz = (1 - xi) * sm.zrow[e] + xi * sm.zrow[e + 1]
+    return lat("u_x", "theta_y", -1.0), lat("u_y", "theta_x", 1.0), np.ascontiguousarray(rz)
+
+
+def _module_rows(sm, modules, collar, lateral: bool):
+    """Station rows of every module and their images through M^-1: ``sx, sy (M, 2, rL)``,
+    ``sz (M, rA)``, ``msx, msy, msz`` (axial at B; a rigid collar: both bearings at the centre
+    of mass)."""
+    M, rA = len(modules), sm.rA
+    rL = sm.rL if lateral else 0
+    sx, sy = np.zeros((M, 2, rL)), np.zeros((M, 2, rL))
+    sz = np.zeros((M, rA))
     for q, m in enumerate(modules):
-        a, b = m.stations()
-        na, nb = model.node_at(a), model.node_at(b)
-        for h, n in ((a, na), (b, nb)):
-            if abs(model.node_depths[n] - h) > 1e-6:
-                raise ValueError(f"modules[{q}]: no node at the bearing station {h:.4g} m; "
-                                 "build the FEM with FEMSpec.station_depths = "
-                                 "coupled.station_depths(modules)")
-        if collar == "rigid":
-            na = nb = model.node_at(m.depth)
-        st_x[q] = (na, nb)
-        st_z[q] = nb
-    return st_x, st_z
+        hs = (m.depth, m.depth) if collar == "rigid" else m.stations()
+        for b, h in enumerate(hs):
+            rx, ry, rz = station_rows(sm, h)
+            if rL:
+                sx[q, b], sy[q, b] = rx, ry
+            if b == 1:
+                sz[q] = rz
+    Mli = fem_sim._inv(sm.Ml) if rL else np.zeros((0, 0))
+    return dict(sx=sx, sy=sy, sz=sz, msx=np.ascontiguousarray(sx @ Mli.T),
+                msy=np.ascontiguousarray(sy @ Mli.T), msz=np.ascontiguousarray(sz @ sm.Ma_inv.T))
 
 
 def _loop_arrays(modules, P, h_r, settings):
@@ -252,15 +295,14 @@ def simulate(sm: fem_sim.SimModel, bit, speed_rad_s, *, modules, forces: bool = 
     Parameters
     ----------
     sm : SimModel
-        :func:`dfwopt.sim.fem.prepare` of a FEM model meshed with nodes at
-        :func:`station_depths` ``(modules)``.
+        :func:`dfwopt.sim.fem.prepare` of a FEM model (the stations need not be nodes).
     bit, speed_rad_s, fem_kwargs
         As :func:`dfwopt.sim.fem.simulate` (``lateral``, ``t_end``, ``initial``, kicks, ...).
     modules : sequence of RotorModule
     forces : bool
         The bearing forces act on the collar (False: one way, the collar drives the rotors).
     collar : {"fem", "rigid"}
-        The stations' motion: the FEM's at A and B, or both the translation of the node at the
+        The stations' motion: the FEM's at A and B, or both the collar's translation at the
         module's centre of mass.
     rotor_step : float
         Longest sub-step of the rotor loops [s]: ``ceil(dt / rotor_step)`` per FEM step.
@@ -288,26 +330,24 @@ def simulate(sm: fem_sim.SimModel, bit, speed_rad_s, *, modules, forces: bool = 
     msub = max(1, int(math.ceil(st.dt / rotor_step - 1e-9)))
     h_r = st.dt / msub
     arr, icur, loops, n = _loop_arrays(modules, P, h_r, module_settings)
-    st_x, st_z = _module_nodes(sm.model, modules, collar)
+    rows = _module_rows(sm, modules, collar, st.inp.lat is not None)
     nsf = st.s0.shape[1]
     blk = n + CK.NB
     s0 = np.zeros((P, nsf + M * blk))
     s0[:, :nsf] = st.s0
-    u0 = np.zeros((P, M, 5))
-    du0 = np.zeros((P, M, 5))
     for p in range(P):
         for q in range(M):
-            _station_motion(sm, st.s0[p], st_x[q], st_z[q], u0[p, q], du0[p, q])
+            u0, du0 = _station_motion(sm, st.s0[p], rows, q)
             o = nsf + q * blk
             s0[p, o:o + n] = initial_state(loops[p][q], modules[q].rotor, modules[q].spin,
-                                           modules[q].eccentricity, u0[p, q], du0[p, q])
-            s0[p, o + n + CK.B_U:o + n + CK.B_U + 5] = u0[p, q]
+                                           modules[q].eccentricity, u0, du0)
+            s0[p, o + n + CK.B_U:o + n + CK.B_U + 5] = u0
             s0[p, o + n + CK.B_TTD] = -1.0
     seeds = np.broadcast_to(np.asarray(seed, np.int64), (P,)).copy()
     rotor = dict(arr, spin=np.tile([m.spin for m in modules], (P, 1)).reshape(P, M),
                  vsat=np.tile([m.v_sat for m in modules], (P, 1)).reshape(P, M),
                  isat=np.tile([m.i_sat for m in modules], (P, 1)).reshape(P, M), icur=icur,
-                 st_x=st_x, st_z=st_z, seed=seeds, scratch=np.zeros((P, 35 + n)), nmod=M,
+                 **rows, seed=seeds, scratch=np.zeros((P, 50 + n)), nmod=M,
                  nloop=n, msub=msub, cforce=1.0 if forces else 0.0, stop_at=float(stop_at),
                  nsf=nsf)
     rec, acc, status, final = CK.simulate_batch(
@@ -329,19 +369,20 @@ def simulate(sm: fem_sim.SimModel, bit, speed_rad_s, *, modules, forces: bool = 
         touchdown_time_s=np.where(ttd >= 0, ttd, np.nan), rotor_step=h_r, substeps=msub,
         simulated_time_s=float(st.grid[0] * st.dt),
         collar=collar, forces=bool(forces),
-        meta={"loop_states": n, "dt_s": st.dt, "station_nodes": st_x.tolist(),
-              "axial_nodes": st_z.tolist()})
+        meta={"loop_states": n, "dt_s": st.dt})
 
 
-def _station_motion(sm, s, nodes_ab, node_z, u, du):
-    """The collar's displacement ``u`` and velocity ``du`` at a module's stations (5,) from
-    a FEM state ``s``."""
-    rA, rL = sm.rA, s.shape[0] // 2 - sm.rA
-    for b, n in enumerate(nodes_ab):
+def _station_motion(sm, s, rows, q):
+    """The collar's displacement and velocity (5,) at module ``q``'s stations from a FEM state
+    ``s`` (``rows`` of :func:`_module_rows`)."""
+    rA = sm.rA
+    rL = rows["sx"].shape[2]
+    u, du = np.zeros(5), np.zeros(5)
+    for b in range(2):
         if rL:
-            u[2 * b] = sm.xrow[n] @ s[2 * rA:2 * rA + rL]
-            u[2 * b + 1] = sm.yrow[n] @ s[2 * rA:2 * rA + rL]
-            du[2 * b] = sm.xrow[n] @ s[2 * rA + rL:]
-            du[2 * b + 1] = sm.yrow[n] @ s[2 * rA + rL:]
-    u[4] = sm.zrow[node_z] @ s[:rA]
-    du[4] = sm.zrow[node_z] @ s[rA:2 * rA]
+            u[2 * b], u[2 * b + 1] = rows["sx"][q, b] @ s[2 * rA:2 * rA + rL], \
+                rows["sy"][q, b] @ s[2 * rA:2 * rA + rL]
+            du[2 * b], du[2 * b + 1] = rows["sx"][q, b] @ s[2 * rA + rL:], \
+                rows["sy"][q, b] @ s[2 * rA + rL:]
+    u[4], du[4] = rows["sz"][q] @ s[:rA], rows["sz"][q] @ s[rA:2 * rA]
+    return u, du
