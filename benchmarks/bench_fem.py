@@ -10,19 +10,20 @@ accepted right-hand-side calls, the same dfwopt.models.bits laws, contact/unbala
 numpy) over ``--ivp-span`` seconds, scaled to a rate. Both rates and their ratio are printed.
 
 Then, in the same run, the coupled model (:mod:`dfwopt.sim.coupled`, docs/theory/coupled.md):
-the same FEM-BHA meshed with the stations of TWO flywheel rotor modules (centres of mass 5 m
-and 9 m above the bit), each the flexible seed rotor (Table 5.6: 6.9 in / 4.9 in x 4.4 ft, AISI
-4340, the default parts) reduced at the ``[amb.rotordynamics]`` cut-off (``cutoff_factor`` x
-the spin frequency), Table 5.7 gains, 30,000 rpm spin, unbalance, amplifier saturation and the
-current limit, the bearing forces on the collar: ``--coupled-runs`` runs (60-200 rpm, PDC bit)
-of ``--t-end`` s by :func:`dfwopt.sim.coupled.simulate` (compiled or loaded from the numba cache
-by a short run outside the timing), against ``solve_ivp`` (RK45) on the UNREDUCED coupled model
-(the unreduced FEM right-hand side above plus each module's continuous closed loop on the
-rotor's every nodal DOF, ``physical_structure``) over ``--coupled-ivp-span`` s or
-``--ivp-budget`` wall s, whichever ends first (rated on the time reached). Prints both rates,
-their ratio and whether the coupled batch reaches ``TARGET`` simulated s per wall s; where it
-does not, the same batch without the modules (the FEM alone) and the rotors' cost per loop
-sub-step.
+the same FEM-BHA (its mesh unchanged: the stations are read through the elements' shape
+functions) with TWO flywheel rotor modules (centres of mass 5 m and 9 m above the bit), each
+flywheel_1kwh's sized rotor as the AMB stage levitates it (the flexible rotor with its parts,
+reduced at the ``[amb.rotordynamics]`` cut-off: its bending modes above it reduced away; the
+gain NLP's gains), 30,000 rpm spin, unbalance, amplifier saturation and the current limit, the
+bearing forces on the collar: ``--coupled-runs`` runs of ``--t-end`` s of the AMB stage's
+drilling case (roller cone, 100 MN/m, 150-210 rpm) by :func:`dfwopt.sim.coupled.simulate`
+(compiled or loaded from the numba cache by a short run outside the timing), against
+``solve_ivp`` (RK45) on the UNREDUCED coupled model (the unreduced FEM right-hand side above,
+meshed with nodes at the stations, plus each module's continuous closed loop on the rotor's every
+nodal DOF, ``physical_structure``) over ``--coupled-ivp-span`` s or ``--ivp-budget`` wall s,
+whichever ends first (rated on the time reached). Prints both rates, their ratio and whether
+the coupled batch reaches ``TARGET`` simulated s per wall s; where it does not, the same batch
+without the modules (the FEM alone) and the rotors' cost per loop sub-step.
 
     python benchmarks/bench_fem.py [--runs 64] [--t-end 20] [--ivp-span 0.2]
                                    [--coupled-runs 16] [--coupled-ivp-span 0.02] [--ivp-budget 60]
@@ -36,15 +37,16 @@ import time
 import numpy as np
 from scipy.integrate import RK45, solve_ivp
 
-from dfwopt.amb.spec import AMBSpec
+import dfwopt
+from dfwopt.amb.gains import select_gains
+from dfwopt.amb.model import prepare_rotor, rotor_from_sizing
 from dfwopt.models import bits
 from dfwopt.models.fem import assembly as fem
-from dfwopt.models.materials import get_material
-from dfwopt.models.rotor.flexible import FlexibleRotor
 from dfwopt.models.rotor.loop import axis_params, closed_loop
+from dfwopt.sizing.stage import size_and_verify
 from dfwopt.sim import coupled, fem as fem_sim
 from dfwopt.sim.levitation import initial_state
-from dfwopt.models.bits import PDCBit
+from dfwopt.models.bits import PDCBit, RollerConeBit
 from dfwopt.core.units import rpm_to_rad_s
 
 from _machine import machine
@@ -67,27 +69,32 @@ def _batch(sm, n_runs, t_end):
                             record=False)
 
 
-def _coupled_modules(spec: AMBSpec):
-    """The flexible seed rotor (Table 5.6, AISI 4340, the default parts) reduced at the
-    ``[amb.rotordynamics]`` cut-off, and its two modules at :data:`MODULE_DEPTHS` on the
-    Table 5.7 gains of ``spec`` (seed sec 5.4)."""
-    mat = get_material("aisi_4340")
-    full = FlexibleRotor.from_tube(3.45 * IN, 2.45 * IN, 4.4 * FT,
-                                   youngs_modulus=mat.youngs_modulus,
-                                   shear_modulus=mat.shear_modulus_or_isotropic,
-                                   density=mat.density)
-    rotor = full.with_cutoff(spec.rotordynamics.cutoff_factor * spec.spin_frequency_hz)
-    rp, ap = axis_params(spec, "radial"), axis_params(spec, "axial")
+def _coupled_modules():
+    """flywheel_1kwh's sized flywheel as the AMB stage levitates it: the flexible rotor of the
+    sizing's design with its parts, reduced at the ``[amb.rotordynamics]`` cut-off, on the gain
+    NLP's gains (the stage's accepted candidate; Table 5.7's gains leave this rotor's loop
+    unstable), two modules at :data:`MODULE_DEPTHS`. Returns ``(spec, rotor, modules, gains)``."""
+    p = dfwopt.load_problem("flywheel_1kwh")
+    spec = p.amb
+    rotor = prepare_rotor(spec, rotor_from_sizing(size_and_verify(p.sizing)))
+    g = select_gains(spec, rotor)
+    rp = axis_params(spec, "radial", g.radial_gp, g.radial_gd)
+    ap = axis_params(spec, "axial", g.axial_gp, g.axial_gd)
     mods = [coupled.RotorModule(rotor, d, rp, ap, spec.spin_speed, eccentricity=spec.eccentricity,
                                 v_sat=spec.voltage_limit, i_sat=spec.current_limit)
             for d in MODULE_DEPTHS]
-    return rotor, mods
+    return spec, rotor, mods, g
 
 
 def _coupled_batch(sm, mods, n_runs, t_end):
-    speeds = rpm_to_rad_s(np.linspace(60.0, 200.0, n_runs))
-    return coupled.simulate(sm, PDCBit(), speeds, modules=mods, forces=True, static_load=W0,
-                            lateral=True, t_end=t_end, record=False)
+    """The AMB stage's drilling case (Table 5.7): the roller cone at 100 MN/m, 150-210 rpm
+    around its 180 rpm, where the rotors levitate (a PDC bit at 60-200 rpm bit-bounces the
+    FEM-BHA, saturates the axial amplifiers and drops every rotor within a second: a batch of
+    mostly landed rotors would time the FEM alone)."""
+    speeds = rpm_to_rad_s(np.linspace(150.0, 210.0, n_runs))
+    return coupled.simulate(sm, RollerConeBit(formation_stiffness=100e6), speeds, modules=mods,
+                            forces=True, static_load=W0, lateral=True, t_end=t_end,
+                            record=False)
 
 
 def _ivp_rate(model: fem.FEMModel, span: float, rpm: float = 150.0, modules=(),
@@ -282,11 +289,14 @@ def main(argv=None):
 def _coupled_benchmark(n_runs, t_end, ivp_span, ivp_budget):
     """The coupled FEM-BHA + two rotor modules against solve_ivp on its unreduced model (module
     docstring); prints the figures."""
-    spec = AMBSpec()
-    rotor, mods = _coupled_modules(spec)
-    model = fem.assemble(fem.seed_bha_spec(n_elements=16, bit_lateral="free",
+    spec, rotor, mods, g = _coupled_modules()
+    # the reduced model reads the stations through the elements' shape functions (today's mesh,
+    # today's step); the unreduced baseline has nodes at the stations (its bearing DOFs)
+    # the bit pinned laterally in its gauge hole, as the [drilling] FEM-BHA of the AMB stage's
+    # case (a free bit whirls the collar 60 mm in the hole: the rotors saturate and touch down)
+    sm = fem_sim.prepare(fem.assemble(fem.seed_bha_spec(n_elements=16)), lateral=True)
+    model = fem.assemble(fem.seed_bha_spec(n_elements=16,
                                            station_depths=coupled.station_depths(mods)))
-    sm = fem_sim.prepare(model, lateral=True)
     st = rotor.structure()
     n_bend = sum(nm.startswith("bending") for nm in st.names)
     om, _ = rotor.plane_modes()
@@ -301,9 +311,9 @@ def _coupled_benchmark(n_runs, t_end, ivp_span, ivp_budget):
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     rate = n_runs * t_end / wall
     n_loop = r.meta["loop_states"]
-    print(f"coupled: FEM-BHA of {model.n_dof} DOFs (nodes at the stations of {len(mods)} rotor "
-          f"modules, centres of mass {', '.join(f'{m.depth:g}' for m in mods)} m above the "
-          f"bit), reduced to {sm.rA} + {sm.rL} coordinates; each module the flexible seed rotor "
+    print(f"coupled: FEM-BHA of {sm.model.n_dof} DOFs ({len(mods)} rotor modules, centres of "
+          f"mass {', '.join(f'{m.depth:g}' for m in mods)} m above the bit, their stations read "
+          f"through the elements' shape functions), reduced to {sm.rA} + {sm.rL} coordinates; each module flywheel_1kwh's sized rotor "
           f"({rotor.mass:.1f} kg, {rotor.n_nodes} nodes) reduced at the cut-off "
           f"{rotor.cutoff_hz:,.0f} Hz = {spec.rotordynamics.cutoff_factor:g} x "
           f"{spec.spin_frequency_hz:,.0f} Hz spin: {n_bend} bending modes kept (up to "
@@ -316,10 +326,12 @@ def _coupled_benchmark(n_runs, t_end, ivp_span, ivp_budget):
     ntd = ttd.size
     when = (f" (first at {ttd.min():.3g} s, median {np.median(ttd):.3g} s: on the catcher "
             f"bearings they leave the loop)" if ntd else "")
-    print(f"coupled batch: {n_runs} runs x {t_end:g} s (PDC, 60-200 rpm, lateral + contact, "
-          f"{spec.spin_speed * 30 / math.pi:,.0f} rpm spin, Table 5.7 gains, unbalance, forces "
+    print(f"coupled batch: {n_runs} runs x {t_end:g} s (roller cone, 100 MN/m, 150-210 rpm, "
+          f"lateral + contact, "
+          f"{spec.spin_speed * 30 / math.pi:,.0f} rpm spin, unbalance, forces "
           f"on; FEM dt {r.meta['dt_s'] * 1e3:.3g} ms, {r.substeps} loop sub-steps of "
-          f"{r.rotor_step * 1e6:.3g} us) in {wall:.2f} s -> {rate:,.1f} simulated s per wall s "
+          f"{r.rotor_step * 1e6:.3g} us, each {r.meta['refine']} fine steps near the "
+          f"amplifier's limits; amplifiers saturated {r.saturation_time_s.sum():.3g} rotor-s) in {wall:.2f} s -> {rate:,.1f} simulated s per wall s "
           f"(CPU {cpu:.2f} s -> {n_runs * t_end / cpu:,.1f} simulated s per CPU s; {nd} "
           f"diverged, {ntd} of {r.touchdown_time_s.size} rotors touched down{when}, peak orbit "
           f"{np.nanmax(r.peak_orbit_m) * 1e6:,.3g} um)")

@@ -228,7 +228,7 @@ def test_the_problem_files_module_places_reach_the_fem_mesh(tmp_path):
     assert mods[3].axial.gp == gp and mods[3].radial.gp == AMB.radial.proportional_gain
     model = p.drilling.fem_model(station_depths=coupled.station_depths(mods))
     for m in mods:
-        for h in (*m.stations(), m.depth):
+        for h in m.stations():
             assert model.node_depths[model.node_at(h)] == pytest.approx(h, abs=1e-9)
     assert max(mods[-1].stations()) < model.spec.bha_length == pytest.approx(3.638, abs=1e-3)
     # the lumped model has no places: the same keys on it are not checked against a collar
@@ -286,8 +286,9 @@ def test_fem_copy_of_the_light_bha_verifies_on_the_coupled_model(tmp_path):
     (first flexible axial mode far above the cut-off), so from the same start (the kicks here
     move the modules with the collar, ``sprung_velocity = velocity``, as the FEM's rotors start)
     the accepted design's axial velocity amplitudes on the FEM and on the lumped model agree:
-    measured 4.3 % apart (8 modules), the rest of the one-step force lag at
-    :data:`dfwopt.apmd.verification.FEM_STEP`; the modules' axial peaks within 1 %."""
+    measured 4.3 % apart at a 31.25 us step (8 modules; see
+    :data:`dfwopt.apmd.verification.FEM_STEP` for the step's effect); the modules' axial peaks
+    within 1 %."""
     import json
     from dfwopt.cli import main
     same_start = "".join(f"\n[apmd.verification.scenarios.{n}]\nvelocity = \"{v} mm/s\"\n"

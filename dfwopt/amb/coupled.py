@@ -75,7 +75,10 @@ def fem_levitation(spec: AMBSpec, rotor, cand: Candidate, drilling, *,
     bit = replace(drilling.roller_cone, formation_stiffness=spec.formation_stiffness)
     duration = min(spec.duration, QUICK_FEM_DURATION_S) if quick else spec.duration
     S = len(spec.scenarios)
+    # the loops at the stage's own levitation step throughout (its saturation and peaks as the
+    # lumped-motion verification resolves them)
     kw = dict(modules=[mod], module_settings=settings, seed=spec.seed,
+              rotor_step=spec.time_step, fine_step=spec.time_step,
               stop_at=10.0 * spec.catcher_clearance, lateral=True, t_end=duration,
               static_load=drilling.bha.static_load, record=False)
     runs = {c: coupled.simulate(sm, bit, [spec.top_drive_speed] * S, collar=c, **kw)

@@ -36,15 +36,18 @@ from .spec import APMDSpec, module_depths, module_rotor
 __all__ = ["verify_apmd_candidates", "verify_apmd_fem", "rotor_modules", "default_scenarios",
            "FEM_STEP"]
 
-#: The FEM step of the APMD's coupled runs [s]. The collar feels the rotors' bearing force one
-#: FEM step late (:mod:`dfwopt.sim.coupled`), a lag that adds damping of first order in the
-#: step. Measured on the light BHA (apmd_light_bha on fem_bha, 8 modules at G_p 1.006,
-#: G_d 3.0e-3 s, the 1 mm/s kick with the modules moving with the collar, 10.6 s): the steady
-#: window's axial velocity amplitude 2.0e-5 m/s at fem_sim's default 2 ms step, 6.7e-5 at
-#: 500 us, 9.4e-5 at 125 us, 1.03e-4 at 62.5 us, 1.08e-4 at 31.25 us, against the lumped
-#: model's 1.12e-4 on that rigid collar (the window's growth 0.19, 0.34, 0.39, 0.41, 0.42
-#: against 0.43). So the runs step at 31.25 us (the rotor loops then take one sub-step).
-FEM_STEP = 3.125e-5
+#: The FEM step of the APMD's coupled runs [s]. The rotors' loops step first over each FEM step
+#: on the collar's motion predicted to second order, and their force acts through the same step
+#: (:mod:`dfwopt.sim.coupled`; a force one step late had added damping of first order in the
+#: step: 2.0e-5 m/s at 2 ms against 1.08e-4 at 31.25 us). Measured on the light BHA
+#: (apmd_light_bha on fem_bha, 8 modules at G_p 1.006, G_d 3.0e-3 s, the 1 mm/s kick with the
+#: modules moving with the collar, 10.6 s): the steady window's axial velocity amplitude
+#: 1.03e-4 m/s at fem_sim's default 2 ms step, 1.00e-4 at 1 ms, 0.99e-4 at 250 us, 1.06e-4 at
+#: 125 us, 1.10e-4 at 31.25 us, against the lumped model's 1.12e-4 on its rigid collar (growth
+#: 0.41, 0.40, 0.40, 0.41, 0.42 against 0.43): this marginal design's decaying bounce moves by a
+#: few per cent with the step below 2 ms; 125 us is within 4 % of 31.25 us at a quarter of its
+#: cost.
+FEM_STEP = 1.25e-4
 
 
 def default_scenarios(spec: APMDSpec) -> Scenarios:

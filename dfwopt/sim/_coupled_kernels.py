@@ -16,7 +16,7 @@ inside an element by its shape functions) a first-order hold over the step:
   step's ends as it was: the rotor on a prescribed base motion, exactly.
 
 Per module ``q`` the state after the FEM's ``2 (rA + rL)`` coordinates holds (offsets in
-``NB + n``): the loop state (``n``), then :data:`B_F` the mean force on the collar (5), the
+``NB + n``): the loop state (``n``, its radial subsystem's ``nrad`` states first), then :data:`B_F` the mean force on the collar (5), the
 station displacement at the last step's end :data:`B_U` (5, one way), and the running peaks of the
 relative displacement :data:`B_PREL` (5), of the orbit radius at A and B :data:`B_PORB` (2),
 the current, the amplifier voltage and its demand (5 each), the saturated sub-steps
@@ -46,9 +46,11 @@ B_F, B_U, B_PREL, B_PORB, B_PI, B_PVPA, B_PVDEM, B_NSAT, B_TTD, NB = (
     0, 5, 10, 15, 17, 22, 27, 32, 33, 34)
 #: recorded channels per module after the FEM's: relative displacement (5), coil current (5)
 NREC_MODULE = 10
+#: share of the amplifier's voltage or current limit above which a loop takes its fine steps
+NEAR = 0.5
 
 _ROTOR = ("Phi G0 G1 Gn Gd Yr Yi Cvpa Dvpa Cy Cf Dfu nscale spin vsat isat icur sx sy sz msx "
-          "msy msz seed scratch nmod nloop msub cforce stop_at nsf")
+          "msy msz seed scratch nmod nrad nloop msub refine cforce stop_at nsf")
 #: the batch: the FEM's (``fem``, a :data:`dfwopt.sim._fem_kernels.Batch`) and the rotors'
 #: (``rot``, a :data:`Rotors`): the modules' loops per run ``(P, M, ...)``, their station rows
 #: ``sx, sy (M, 2, rL)`` (x, y at A and B) and ``sz (M, rA)`` (u_z) with their images through
@@ -69,8 +71,8 @@ def _select(batch, p):
     return Run(f, b.Phi[p], b.G0[p], b.G1[p], b.Gn[p], b.Gd[p], b.Yr[p], b.Yi[p], b.Cvpa[p],
                b.Dvpa[p], b.Cy[p], b.Cf[p], b.Dfu[p], b.nscale[p], b.spin[p], b.vsat[p],
                b.isat[p], b.icur, b.sx, b.sy, b.sz, b.msx, b.msy, b.msz, b.seed[p],
-               b.scratch[p], b.nmod, b.nloop,
-               b.msub, b.cforce, b.stop_at, b.nsf, f.n_blades, f.t_judge)
+               b.scratch[p], b.nmod, b.nrad, b.nloop,
+               b.msub, b.refine, b.cforce, b.stop_at, b.nsf, f.n_blades, f.t_judge)
 
 
 @njit(cache=True, error_model="numpy")
@@ -121,11 +123,29 @@ def _rhs_hook(mr, t, s, ds, stuck, jptr, k_new, Hx, Hv, Hp, Hw, dt, out):
     _rhs(mr, t, s, ds, stuck, jptr, k_new, Hx, Hv, Hp, Hw, dt, out)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
+def _near_limit(x, Cv, icur, v_sat, i_sat):
+    """Whether an axis's amplifier demand or coil current is above :data:`NEAR` of its limit
+    (then the loop takes its fine steps: saturation is held per step)."""
+    n = x.shape[0]
+    for j in range(5):
+        if abs(x[icur[j]]) > NEAR * i_sat:
+            return True
+        v = 0.0
+        row = Cv[j]
+        for k in range(n):
+            v += row[k] * x[k]
+        if abs(v) > NEAR * v_sat:
+            return True
+    return False
+
+
+@njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract", "nsz"})
 def _module_step(mr, q, t, h, s, u0, u1):
-    """Module ``q``'s ``msub`` exact loop steps from ``t`` by ``h`` with the collar's station
-    motion linear from ``u0`` to ``u1`` (5,) (module docstring): its state, peaks and the mean
-    force on the collar ``B_F`` in ``s``. Returns a status."""
+    """Module ``q``'s exact loop steps from ``t`` by ``h`` with the collar's station motion
+    linear from ``u0`` to ``u1`` (5,) (module docstring): ``msub`` steps, each of them as
+    ``refine`` fine steps while the amplifier is near its limits. Updates its state, peaks and
+    the mean force on the collar ``B_F`` in ``s``. Returns a status."""
     n = mr.nloop
     blk = n + NB
     m = mr.msub
@@ -147,51 +167,62 @@ def _module_step(mr, q, t, h, s, u0, u1):
     for j in range(5):
         fsum[j] = 0.0
     landed = False
-    Phi, G0, G1, Gn, Gd = mr.Phi[q], mr.G0[q], mr.G1[q], mr.Gn[q], mr.Gd[q]
     Cy, Cf, Dfu, Cv, Dv = mr.Cy[q], mr.Cf[q], mr.Dfu[q], mr.Cvpa[q], mr.Dvpa[q]
     icur = mr.icur[q]
-    sc = mr.nscale[q]
-    noisy = sc[0] != 0.0 or sc[4] != 0.0
+    vsat, isat = mr.vsat[q], mr.isat[q]
     for i in range(m):
-        a0 = i / m
-        a1 = (i + 1) / m
-        for j in range(5):
-            ua[j] = u0[j] + a0 * (u1[j] - u0[j])
-            ub[j] = u0[j] + a1 * (u1[j] - u0[j])
-            nz[j] = 0.0
-        if noisy:
-            key = (np.uint64(mr.seed) * np.uint64(0x100000001B3)
-                   + np.uint64(q) * np.uint64(0x9E3779B1) + np.uint64(k0 + i))
-            RK.gauss5(key, nz)
+        lev = 1 if (mr.refine > 1 and _near_limit(x, Cv, icur, vsat, isat)) else 0
+        nf = mr.refine if lev == 1 else 1
+        Phi, G0, G1, Gn, Gd = (mr.Phi[q, lev], mr.G0[q, lev], mr.G1[q, lev], mr.Gn[q, lev],
+                               mr.Gd[q, lev])
+        sc = mr.nscale[q, lev]
+        noisy = sc[0] != 0.0 or sc[4] != 0.0
+        wt = 1.0 / nf
+        for jf in range(nf):
+            tf = i + jf * wt  # position in coarse steps
+            a0 = tf / m
+            a1 = (tf + wt) / m
             for j in range(5):
-                nz[j] *= sc[j]
-        if RK.amplifier(x, nz, Cv, Dv, icur, mr.vsat[q], mr.isat[q], d, b[B_PI:B_PI + 5],
-                        b[B_PVPA:B_PVPA + 5], b[B_PVDEM:B_PVDEM + 5]):
-            b[B_NSAT] += 1.0
-        RK.relative_displacement(x, ua, Cy, yr)
-        big = False
-        for j in range(5):
-            v = abs(yr[j])
-            if v > b[B_PREL + j]:
-                b[B_PREL + j] = v
-            if not (v < mr.stop_at):
-                big = True
-            f = Dfu[j, 0] * ua[0] + Dfu[j, 1] * ua[1] + Dfu[j, 2] * ua[2] + \
-                Dfu[j, 3] * ua[3] + Dfu[j, 4] * ua[4]
-            row = Cf[j]
-            for k in range(n):
-                f += row[k] * x[k]
-            fsum[j] += f
-        for bb in range(2):
-            r = math.sqrt(yr[2 * bb] ** 2 + yr[2 * bb + 1] ** 2)
-            if r > b[B_PORB + bb]:
-                b[B_PORB + bb] = r
-        if big:
-            b[B_TTD] = t + i * hr
-            landed = True
+                ua[j] = u0[j] + a0 * (u1[j] - u0[j])
+                ub[j] = u0[j] + a1 * (u1[j] - u0[j])
+                nz[j] = 0.0
+            if noisy:
+                key = (np.uint64(mr.seed) * np.uint64(0x100000001B3)
+                       + np.uint64(q) * np.uint64(0x9E3779B1)
+                       + np.uint64((k0 + i) * mr.refine + jf) * np.uint64(2) + np.uint64(lev))
+                RK.gauss5(key, nz)
+                for j in range(5):
+                    nz[j] *= sc[j]
+            if RK.amplifier(x, nz, Cv, Dv, icur, vsat, isat, d, b[B_PI:B_PI + 5],
+                            b[B_PVPA:B_PVPA + 5], b[B_PVDEM:B_PVDEM + 5]):
+                b[B_NSAT] += wt
+            RK.relative_displacement(x, ua, Cy, yr)
+            big = False
+            for j in range(5):
+                v = abs(yr[j])
+                if v > b[B_PREL + j]:
+                    b[B_PREL + j] = v
+                if not (v < mr.stop_at):
+                    big = True
+                f = Dfu[j, 0] * ua[0] + Dfu[j, 1] * ua[1] + Dfu[j, 2] * ua[2] + \
+                    Dfu[j, 3] * ua[3] + Dfu[j, 4] * ua[4]
+                row = Cf[j]
+                for k in range(n):
+                    f += row[k] * x[k]
+                fsum[j] += wt * f
+            for bb in range(2):
+                r = math.sqrt(yr[2 * bb] ** 2 + yr[2 * bb + 1] ** 2)
+                if r > b[B_PORB + bb]:
+                    b[B_PORB + bb] = r
+            if big:
+                b[B_TTD] = t + tf * hr
+                landed = True
+                break
+            RK.loop_step(Phi, G0, G1, Gn, Gd, mr.Yr[q, lev], mr.Yi[q, lev],
+                         mr.spin[q] * (t + tf * hr), x, xn, ua, ub, nz, d, icur, isat,
+                         mr.nrad)
+        if landed:
             break
-        RK.loop_step(Phi, G0, G1, Gn, Gd, mr.Yr[q], mr.Yi[q], mr.spin[q] * (t + i * hr),
-                     x, xn, ua, ub, nz, d, icur, mr.isat[q])
     for j in range(5):
         b[B_F + j] = 0.0 if landed else -fsum[j] / m  # the reaction on the collar
     for k in range(n):

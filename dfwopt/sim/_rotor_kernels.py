@@ -65,17 +65,22 @@ def relative_displacement(x, u, Cy, yr):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def loop_step(Phi, G0, G1, Gn, Gd, Yr, Yi, phase, x, xn, u0, u1, noise, d, icur, i_sat):
+def loop_step(Phi, G0, G1, Gn, Gd, Yr, Yi, phase, x, xn, u0, u1, noise, d, icur, i_sat,
+              nr=-1):
     """One exact step (module docstring) from ``x`` into ``xn``, then ``x = xn`` with the coil
     currents clipped at ``+-i_sat``. ``u0``, ``u1`` (5,) the stator displacement at the step's
-    ends; ``phase`` the unbalance phase at its start [rad]."""
+    ends; ``phase`` the unbalance phase at its start [rad]. ``nr`` >= 0: the state is ordered
+    radial subsystem first (``nr`` states), then axial, which the loop leaves uncoupled, so
+    ``Phi`` is block-diagonal and only its blocks are multiplied."""
     n = x.shape[0]
     c = math.cos(phase)
     s_ = math.sin(phase)
+    split = nr if nr >= 0 else n
     for m in range(n):
         acc = Yr[m] * c - Yi[m] * s_
         row = Phi[m]
-        for k in range(n):
+        k0, k1 = (0, split) if m < split else (split, n)
+        for k in range(k0, k1):
             acc += row[k] * x[k]
         g0 = G0[m]
         g1 = G1[m]

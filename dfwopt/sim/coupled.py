@@ -57,17 +57,25 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dfwopt.models.rotor.loop import AxisParams, closed_loop
+from dfwopt.models.rotor.loop import AXIAL, RADIAL, AxisParams, closed_loop
 from dfwopt.sim import _coupled_kernels as CK
 from dfwopt.sim import fem as fem_sim
 from dfwopt.sim.levitation import discretise, initial_state, noise_scale, unbalance_increment
 
 __all__ = ["RotorModule", "CoupledResult", "station_depths", "station_rows", "simulate",
-           "DEFAULT_ROTOR_STEP",
+           "DEFAULT_ROTOR_STEP", "FINE_ROTOR_STEP",
            "COLLARS"]
 
-#: Default longest sub-step of the rotor loops [s]: 16 per period of a 30,000 rpm spin
-DEFAULT_ROTOR_STEP = 1.25e-4
+#: Default longest sub-step of the rotor loops [s]: 8 per period of a 30,000 rpm spin (the
+#: loop is exact at any step while its amplifiers are linear; the sub-step samples the peaks)
+DEFAULT_ROTOR_STEP = 2.5e-4
+#: Default step of the rotor loops near the amplifier's limits [s]: the AMB stage's levitation
+#: step (``[amb] time_step``). On the FEM-BHA's PDC bit-bounce, where the axial amplifiers
+#: saturate and the rotors touch down, 2.5e-4 s with these fine steps gives the peak orbits of
+#: 2e-5 s throughout within 1 % and the touchdown times within 10 % (they move by as much at a
+#: 3x finer fine step: the touchdown after saturation is that sensitive); 1.25e-4 s throughout,
+#: without fine steps, kept the rotors aloft for seconds more
+FINE_ROTOR_STEP = 2e-5
 COLLARS = ("fem", "rigid")
 
 
@@ -237,7 +245,7 @@ def _module_rows(sm, modules, collar, lateral: bool):
                 msy=np.ascontiguousarray(sy @ Mli.T), msz=np.ascontiguousarray(sz @ sm.Ma_inv.T))
 
 
-def _loop_arrays(modules, P, h_r, settings):
+def _loop_arrays(modules, P, steps, settings):
     """The modules' discretised loops per run ``(P, M, ...)``; ``settings[p][q]`` overrides
     ``(radial, axial, cross_coupled_stiffness, noise_rms)`` of module q in run p (None: the
     module's)."""
@@ -253,15 +261,22 @@ def _loop_arrays(modules, P, h_r, settings):
             key = (q, id(rad), id(ax), float(xcc))
             if key not in loops:
                 loop = closed_loop(m.rotor, rad, ax, m.spin, xcc)
-                disc = discretise(loop, h_r)
-                loops[key] = (loop, disc, unbalance_increment(loop, disc, m.rotor, m.spin,
-                                                              m.eccentricity))
-            row.append((loops[key], noise_scale(rad, ax, h_r, nrms) if nrms > 0
-                        else np.zeros(5)))
+                discs = [discretise(loop, h) for h in steps]
+                loops[key] = (loop, discs, [unbalance_increment(loop, dd, m.rotor, m.spin,
+                                                                m.eccentricity) for dd in discs])
+            row.append((loops[key], [noise_scale(rad, ax, h, nrms) if nrms > 0
+                                     else np.zeros(5) for h in steps]))
         per.append(row)
     n = per[0][0][0][0].n if M else 0
     if any(r[q][0][0].n != n for r in per for q in range(M)):
         raise ValueError("modules: every run's loops must have the same number of states")
+    # the kernel's state order: the radial subsystem, then the axial (uncoupled: the step
+    # multiplies only the blocks of Phi, dfwopt.sim._rotor_kernels.loop_step)
+    perm = np.concatenate([per[0][0][0][0].part_states(RADIAL),
+                           per[0][0][0][0].part_states(AXIAL)]) if M else np.zeros(0, int)
+    if M and not np.array_equal(np.sort(perm), np.arange(n)):
+        raise ValueError("modules: the loop's radial and axial states do not cover it")
+    nrad = int(per[0][0][0][0].part_states(RADIAL).size) if M else 0
 
     def stack(f, shape):
         out = np.zeros((P, M) + shape)
@@ -269,24 +284,34 @@ def _loop_arrays(modules, P, h_r, settings):
             for q in range(M):
                 out[p, q] = f(*per[p][q])
         return out
+    pp = np.ix_(perm, perm)
+    nl = len(steps)
+
+    def lev(f):  # per step level (coarse, fine)
+        return lambda L, ns: np.stack([f(L[1][k], L[2][k], ns[k]) for k in range(nl)])
     arr = dict(
-        Phi=stack(lambda L, ns: L[1].Phi, (n, n)), G0=stack(lambda L, ns: L[1].G0[:, :5], (n, 5)),
-        G1=stack(lambda L, ns: L[1].G1[:, :5], (n, 5)), Gn=stack(lambda L, ns: L[1].Gn, (n, 5)),
-        Gd=stack(lambda L, ns: L[1].Gd, (n, 5)), Yr=stack(lambda L, ns: L[2][0], (n,)),
-        Yi=stack(lambda L, ns: L[2][1], (n,)),
-        Cvpa=stack(lambda L, ns: L[0].C["v_pa"], (5, n)),
+        Phi=stack(lev(lambda dd, y, ns: dd.Phi[pp]), (nl, n, n)),
+        G0=stack(lev(lambda dd, y, ns: dd.G0[perm, :5]), (nl, n, 5)),
+        G1=stack(lev(lambda dd, y, ns: dd.G1[perm, :5]), (nl, n, 5)),
+        Gn=stack(lev(lambda dd, y, ns: dd.Gn[perm]), (nl, n, 5)),
+        Gd=stack(lev(lambda dd, y, ns: dd.Gd[perm]), (nl, n, 5)),
+        Yr=stack(lev(lambda dd, y, ns: y[0][perm]), (nl, n)),
+        Yi=stack(lev(lambda dd, y, ns: y[1][perm]), (nl, n)),
+        nscale=stack(lev(lambda dd, y, ns: ns), (nl, 5)),
+        Cvpa=stack(lambda L, ns: L[0].C["v_pa"][:, perm], (5, n)),
         Dvpa=stack(lambda L, ns: np.diag(L[0].d("v_pa", "n")), (5,)),
-        Cy=stack(lambda L, ns: L[0].C["y_rel"], (5, n)),
-        Cf=stack(lambda L, ns: L[0].C["force"], (5, n)),
-        Dfu=stack(lambda L, ns: L[0].d("force", "u"), (5, 5)),
-        nscale=stack(lambda L, ns: ns, (5,)))
-    icur = np.array([per[0][q][0][0].current_index for q in range(M)],
+        Cy=stack(lambda L, ns: L[0].C["y_rel"][:, perm], (5, n)),
+        Cf=stack(lambda L, ns: L[0].C["force"][:, perm], (5, n)),
+        Dfu=stack(lambda L, ns: L[0].d("force", "u"), (5, 5)))
+    inv = np.argsort(perm)
+    icur = np.array([inv[per[0][q][0][0].current_index] for q in range(M)],
                     np.int64).reshape(M, 5)
-    return arr, icur, [[per[p][q][0][0] for q in range(M)] for p in range(P)], n
+    return arr, icur, [[per[p][q][0][0] for q in range(M)] for p in range(P)], n, perm, nrad
 
 
 def simulate(sm: fem_sim.SimModel, bit, speed_rad_s, *, modules, forces: bool = True,
              collar: str = "fem", rotor_step: float = DEFAULT_ROTOR_STEP,
+             fine_step: float = FINE_ROTOR_STEP,
              module_settings=None, seed=0, stop_at: float = 3.5e-3,
              **fem_kwargs) -> CoupledResult:
     """Simulate P runs of the FEM string with the rotor ``modules`` inside it (module
@@ -304,8 +329,11 @@ def simulate(sm: fem_sim.SimModel, bit, speed_rad_s, *, modules, forces: bool = 
     collar : {"fem", "rigid"}
         The stations' motion: the FEM's at A and B, or both the collar's translation at the
         module's centre of mass.
-    rotor_step : float
-        Longest sub-step of the rotor loops [s]: ``ceil(dt / rotor_step)`` per FEM step.
+    rotor_step, fine_step : float
+        Longest sub-step of the rotor loops [s] (``ceil(dt / rotor_step)`` per FEM step), and
+        the longest step they take instead while an amplifier's demand or coil current is above
+        :data:`dfwopt.sim._coupled_kernels.NEAR` of its limit (the saturation is held per step:
+        a first-order scheme that needs the fine step; the linear loop is exact at any step).
     module_settings : sequence, optional
         Per run, per module ``(radial, axial, cross_coupled_stiffness, noise_rms)`` or None:
         runs of other gains or disturbances in one batch (same loop sizes).
@@ -319,8 +347,9 @@ def simulate(sm: fem_sim.SimModel, bit, speed_rad_s, *, modules, forces: bool = 
     modules = tuple(modules)
     if collar not in COLLARS:
         raise ValueError(f"collar: must be one of {COLLARS}, got {collar!r}")
-    if not (rotor_step > 0 and math.isfinite(rotor_step)):
-        raise ValueError(f"rotor_step: must be a positive time [s], got {rotor_step!r}")
+    for name, v in (("rotor_step", rotor_step), ("fine_step", fine_step)):
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError(f"{name}: must be a positive time [s], got {v!r}")
     M = len(modules)
     st = fem_sim.setup(sm, bit, speed_rad_s, extra_channels=CK.NREC_MODULE * M, **fem_kwargs)
     P = st.inp.P
@@ -329,7 +358,9 @@ def simulate(sm: fem_sim.SimModel, bit, speed_rad_s, *, modules, forces: bool = 
         raise ValueError(f"module_settings: {P} runs of {M} modules expected")
     msub = max(1, int(math.ceil(st.dt / rotor_step - 1e-9)))
     h_r = st.dt / msub
-    arr, icur, loops, n = _loop_arrays(modules, P, h_r, module_settings)
+    refine = max(1, int(math.ceil(h_r / fine_step - 1e-9)))
+    arr, icur, loops, n, perm, nrad = _loop_arrays(modules, P, (h_r, h_r / refine),
+                                                   module_settings)
     rows = _module_rows(sm, modules, collar, st.inp.lat is not None)
     nsf = st.s0.shape[1]
     blk = n + CK.NB
@@ -340,14 +371,15 @@ def simulate(sm: fem_sim.SimModel, bit, speed_rad_s, *, modules, forces: bool = 
             u0, du0 = _station_motion(sm, st.s0[p], rows, q)
             o = nsf + q * blk
             s0[p, o:o + n] = initial_state(loops[p][q], modules[q].rotor, modules[q].spin,
-                                           modules[q].eccentricity, u0, du0)
+                                           modules[q].eccentricity, u0, du0)[perm]
             s0[p, o + n + CK.B_U:o + n + CK.B_U + 5] = u0
             s0[p, o + n + CK.B_TTD] = -1.0
     seeds = np.broadcast_to(np.asarray(seed, np.int64), (P,)).copy()
     rotor = dict(arr, spin=np.tile([m.spin for m in modules], (P, 1)).reshape(P, M),
                  vsat=np.tile([m.v_sat for m in modules], (P, 1)).reshape(P, M),
                  isat=np.tile([m.i_sat for m in modules], (P, 1)).reshape(P, M), icur=icur,
-                 **rows, seed=seeds, scratch=np.zeros((P, 50 + n)), nmod=M,
+                 **rows, seed=seeds, scratch=np.zeros((P, 50 + n)), nmod=M, nrad=nrad,
+                 refine=refine,
                  nloop=n, msub=msub, cforce=1.0 if forces else 0.0, stop_at=float(stop_at),
                  nsf=nsf)
     rec, acc, status, final = CK.simulate_batch(
@@ -365,11 +397,11 @@ def simulate(sm: fem_sim.SimModel, bit, speed_rad_s, *, modules, forces: bool = 
         peak_current_a=B[:, :, CK.B_PI:CK.B_PI + 5].copy(),
         peak_voltage_v=B[:, :, CK.B_PVPA:CK.B_PVPA + 5].copy(),
         peak_voltage_demand_v=B[:, :, CK.B_PVDEM:CK.B_PVDEM + 5].copy(),
-        saturation_time_s=B[:, :, CK.B_NSAT] * h_r,
+        saturation_time_s=B[:, :, CK.B_NSAT] * h_r,  # counted in (shares of) sub-steps
         touchdown_time_s=np.where(ttd >= 0, ttd, np.nan), rotor_step=h_r, substeps=msub,
         simulated_time_s=float(st.grid[0] * st.dt),
         collar=collar, forces=bool(forces),
-        meta={"loop_states": n, "dt_s": st.dt})
+        meta={"loop_states": n, "dt_s": st.dt, "refine": refine})
 
 
 def _station_motion(sm, s, rows, q):
