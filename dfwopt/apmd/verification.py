@@ -104,17 +104,21 @@ def verify_apmd_candidates(spec: APMDSpec, amb: AMBSpec, bha: BHA, bit: PDCBit, 
         for s, (label, _) in enumerate(runs.scenarios):
             i = runs.index(c, 0, s)
             peak_r, peak_i, peak_v, sat = bearing(i, c)
-            md[label] = {"axial_velocity_amplitude_m_per_s":
-                         float(m.axial_velocity_amplitude_mm_per_s[i]) * 1e-3,
-                         "stick_slip_severity": float(m.stick_slip_severity[i]),
-                         "off_bottom_fraction": float(m.off_bottom_fraction[i]),
-                         "off_bottom_time_s": float(m.off_bottom_time_s[i]),
-                         "amplitude_growth": float(m.amplitude_growth[i]),
+            md[label] = {**_drilling_metrics(m, i),
                          "peak_relative_displacement_m": peak_r, "peak_current_a": peak_i,
                          "peak_voltage_v": peak_v, "voltage_saturated_fraction": sat}
         metrics[cand.name] = {"simulated": md, "simulated_time_s": runs.t_end_s}
         hist[cand.name] = res.take(slice(runs.index(c, 0, 0), runs.index(c, 0, 0) + S))
     return verdicts, metrics, hist
+
+
+def _drilling_metrics(m, i: int) -> dict:
+    """Run ``i``'s drilling metrics (a :class:`~dfwopt.sim.metrics.Metrics`), SI."""
+    return {"axial_velocity_amplitude_m_per_s": float(m.axial_velocity_amplitude_mm_per_s[i])
+            * 1e-3, "stick_slip_severity": float(m.stick_slip_severity[i]),
+            "off_bottom_fraction": float(m.off_bottom_fraction[i]),
+            "off_bottom_time_s": float(m.off_bottom_time_s[i]),
+            "amplitude_growth": float(m.amplitude_growth[i])}
 
 
 def rotor_modules(spec: APMDSpec, amb: AMBSpec, cand) -> tuple:
@@ -175,12 +179,7 @@ def verify_apmd_fem(spec: APMDSpec, amb: AMBSpec, drilling, bit: PDCBit, speed: 
             i = runs.index(c, 0, s)
             if i in (runs.unsupported or {}):
                 continue
-            md[label] = {"axial_velocity_amplitude_m_per_s":
-                         float(m.axial_velocity_amplitude_mm_per_s[i]) * 1e-3,
-                         "stick_slip_severity": float(m.stick_slip_severity[i]),
-                         "off_bottom_fraction": float(m.off_bottom_fraction[i]),
-                         "off_bottom_time_s": float(m.off_bottom_time_s[i]),
-                         "amplitude_growth": float(m.amplitude_growth[i]),
+            md[label] = {**_drilling_metrics(m, i),
                          "peak_relative_displacement_m": float(res.peak_axial_displacement_m[i]),
                          "peak_current_a": float(res.peak_axial_current_a[i]),
                          "peak_voltage_demand_v": float(res.peak_axial_voltage_demand_v[i]),
