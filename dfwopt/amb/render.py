@@ -336,7 +336,7 @@ def fem_levitation_paragraphs(doc: Doc, fl: dict, lumped: dict) -> None:
           f"{fl['formation_stiffness_n_per_m'] / 1e6:.3g} MN/m (FEM step "
           f"{fl['fem_step_s'] * 1e3:.3g} ms, the loops' sub-step {fl['rotor_step_s'] * 1e6:.3g}"
           f" us; the collar's largest lateral excursion {fl['bha_max_lateral_m'] * 1e3:.3g} mm). "
-          "The rigid collar puts both bearings on the translation of the node at the rotor's "
+          "The rigid collar puts both bearings on the collar's translation at the rotor's "
           "centre of mass: its difference from the FEM collar is what the collar's tilt and "
           "bending add.")
     rows = []
