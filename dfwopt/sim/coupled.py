@@ -351,7 +351,8 @@ def simulate(sm: fem_sim.SimModel, bit, speed_rad_s, *, modules, forces: bool = 
         if not (v > 0 and math.isfinite(v)):
             raise ValueError(f"{name}: must be a positive time [s], got {v!r}")
     M = len(modules)
-    st = fem_sim.setup(sm, bit, speed_rad_s, extra_channels=CK.NREC_MODULE * M, **fem_kwargs)
+    st = fem_sim.setup(**fem_sim.simulate_arguments(sm, bit, speed_rad_s, **fem_kwargs),
+                       extra_channels=CK.NREC_MODULE * M)
     P = st.inp.P
     if module_settings is not None and (len(module_settings) != P or
                                         any(len(r) != M for r in module_settings)):

@@ -528,6 +528,15 @@ def simulate(sm: SimModel, bit: PDCBit | RollerConeBit, speed_rad_s, *,
     return _result(rec, acc, status, st.grid, st.dt, st.nodes, st.inp)
 
 
+def simulate_arguments(sm, bit, speed_rad_s, **kwargs) -> dict:
+    """Every argument of :func:`simulate` by name, the ones not given at its defaults (for
+    :func:`setup` from another simulator: :func:`dfwopt.sim.coupled.simulate`)."""
+    import inspect
+    bound = inspect.signature(simulate).bind(sm, bit, speed_rad_s, **kwargs)
+    bound.apply_defaults()
+    return dict(bound.arguments)
+
+
 @dataclass(frozen=True, eq=False)
 class Setup:
     """Everything :func:`simulate` hands the kernel, built by :func:`setup` (also the FEM part
@@ -553,15 +562,14 @@ class Setup:
         return self.grid[:4] + (self.record,)
 
 
-def setup(sm, bit, speed_rad_s, *, static_load=100e3, formation_stiffness=None, lateral=False,
-          eccentricity=None, wob_inclination=None, initial="steady", perturbation_m_per_s=1e-3,
-          rotary_kick_rad_per_s=0.0, lateral_offset_m=0.0, lateral_velocity_m_per_s=0.0,
-          ramp_s=2.0, t_end=20.0, dt=None, h_lambda=0.5, record=True, record_dt=None,
-          window_s=None, record_nodes=None, max_delay_s=10.0, surface="trajectory",
-          gravity=9.81, sprung_kick_m_per_s=None, depth_of_cut_step=0.0,
-          prior_formation_stiffness=None, prior_static_load=None, judge_from_s=None,
-          extra_channels: int = 0) -> Setup:
-    """Check :func:`simulate`'s arguments (the same names) and build its :class:`Setup`;
+def setup(sm, bit, speed_rad_s, *, static_load, formation_stiffness, lateral, eccentricity,
+          wob_inclination, initial, perturbation_m_per_s, rotary_kick_rad_per_s,
+          lateral_offset_m, lateral_velocity_m_per_s, ramp_s, t_end, dt, h_lambda, record,
+          record_dt, window_s, record_nodes, max_delay_s, surface, gravity,
+          sprung_kick_m_per_s, depth_of_cut_step, prior_formation_stiffness, prior_static_load,
+          judge_from_s, extra_channels: int = 0) -> Setup:
+    """Check :func:`simulate`'s arguments (every one, by its name; their defaults are
+    :func:`simulate`'s: :func:`simulate_arguments`) and build its :class:`Setup`;
     ``extra_channels`` recorded channels per run beyond the FEM's (the size check)."""
     inp = _inputs(sm, bit, speed_rad_s, static_load, formation_stiffness, lateral, eccentricity,
                   wob_inclination, initial, surface, t_end, perturbation_m_per_s,
