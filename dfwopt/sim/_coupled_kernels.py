@@ -93,16 +93,16 @@ def stations(mr, s, q, u, off_a, off_l):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _apply(mr, q, F, ds, scale):
-    """``ds`` += ``scale`` times the accelerations of the collar under the forces ``F`` (5,) at
+def _apply(mr, q, F, ds):
+    """``ds`` += the accelerations of the collar under the forces ``F`` (5,) at
     module ``q``'s stations (the transposed station rows through M^-1)."""
     f = mr.fem
     rA, rL = f.rA, f.rL
     if rL > 0:
         for b in range(2):
-            FK._axpy2(scale * F[2 * b], mr.msx[q, b], scale * F[2 * b + 1], mr.msy[q, b], ds,
+            FK._axpy2(F[2 * b], mr.msx[q, b], F[2 * b + 1], mr.msy[q, b], ds,
                       2 * rA + rL, rL)
-    FK._axpy2(scale * F[4], mr.msz[q], 0.0, mr.msz[q], ds, rA, rA)
+    FK._axpy2(F[4], mr.msz[q], 0.0, mr.msz[q], ds, rA, rA)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract", "nsz"})
@@ -115,7 +115,7 @@ def _rhs(mr, t, s, ds, stuck, jptr, k_new, Hx, Hv, Hp, Hw, dt, out):
     blk = mr.nloop + NB
     for q in range(mr.nmod):
         o = mr.nsf + q * blk + mr.nloop + B_F
-        _apply(mr, q, s[o:o + 5], ds, 1.0)
+        _apply(mr, q, s[o:o + 5], ds)
 
 
 @njit(cache=True, error_model="numpy")
@@ -261,7 +261,7 @@ def _before_step(mr, t, h, s, ds, out):
             return st
         for j in range(5):
             df[j] = s[o + j] - df[j]
-        _apply(mr, q, df, ds, 1.0)
+        _apply(mr, q, df, ds)
     return STATUS_OK
 
 

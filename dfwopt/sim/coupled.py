@@ -60,7 +60,8 @@ import numpy as np
 from dfwopt.models.rotor.loop import AXIAL, RADIAL, AxisParams, closed_loop
 from dfwopt.sim import _coupled_kernels as CK
 from dfwopt.sim import fem as fem_sim
-from dfwopt.sim.levitation import discretise, initial_state, noise_scale, unbalance_increment
+from dfwopt.sim.levitation import (discretise, initial_state, levitation_metrics, noise_scale,
+    unbalance_increment)
 
 __all__ = ["RotorModule", "CoupledResult", "station_depths", "station_rows", "simulate",
            "DEFAULT_ROTOR_STEP", "FINE_ROTOR_STEP",
@@ -177,18 +178,12 @@ class CoupledResult:
         """The levitation metrics of one rotor (the keys of
         :meth:`dfwopt.sim.levitation.LevitationRun.metrics`)."""
         p, q = run, module
-        orb, rel = self.peak_orbit_m[p, q], self.peak_relative_displacement_m[p, q]
-        return {"peak_relative_displacement_a_m": float(orb[0]),
-                "peak_relative_displacement_b_m": float(orb[1]),
-                "peak_relative_displacement_axial_m": float(rel[4]),
-                "peak_relative_displacement_m": float(max(orb.max(), rel[4])),
-                "peak_current_a": float(self.peak_current_a[p, q].max()),
-                "peak_voltage_v": float(self.peak_voltage_v[p, q].max()),
-                "peak_voltage_demand_v": float(self.peak_voltage_demand_v[p, q].max()),
-                "saturation_time_s": float(self.saturation_time_s[p, q]),
-                "simulated_time_s": float(self.simulated_time_s),
-                "diverged": bool(self.fem.diverged[p]),
-                "touchdown": bool(np.isfinite(self.touchdown_time_s[p, q]))}
+        return levitation_metrics(self.peak_orbit_m[p, q],
+                                  self.peak_relative_displacement_m[p, q],
+                                  self.peak_current_a[p, q], self.peak_voltage_v[p, q],
+                                  self.peak_voltage_demand_v[p, q],
+                                  self.saturation_time_s[p, q], self.simulated_time_s,
+                                  self.fem.diverged[p], np.isfinite(self.touchdown_time_s[p, q]))
 
 
 def station_rows(sm: fem_sim.SimModel, depth: float):

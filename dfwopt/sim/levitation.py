@@ -28,7 +28,8 @@ import scipy.linalg
 from dfwopt.models.rotor.loop import ClosedLoop, closed_loop
 from dfwopt.sim import _rotor_kernels as RK
 
-__all__ = ["BHAMotion", "harmonic_bha_motion", "LevitationRun", "discretise", "simulate"]
+__all__ = ["BHAMotion", "harmonic_bha_motion", "LevitationRun", "discretise", "simulate",
+           "levitation_metrics", "noise_scale", "unbalance_increment"]
 
 
 @dataclass(frozen=True)
@@ -300,17 +301,28 @@ class LevitationRun:
     meta: dict = field(default_factory=dict)
 
     def metrics(self) -> dict:
-        return {"peak_relative_displacement_a_m": float(self.peak_orbit_m[0]),
-                "peak_relative_displacement_b_m": float(self.peak_orbit_m[1]),
-                "peak_relative_displacement_axial_m": float(self.peak_relative_displacement_m[4]),
-                "peak_relative_displacement_m": float(max(self.peak_orbit_m.max(),
-                                                          self.peak_relative_displacement_m[4])),
-                "peak_current_a": float(self.peak_current_a.max()),
-                "peak_voltage_v": float(self.peak_voltage_v.max()),
-                "peak_voltage_demand_v": float(self.peak_voltage_demand_v.max()),
-                "saturation_time_s": float(self.saturation_time_s),
-                "simulated_time_s": float(self.simulated_time_s), "diverged": self.diverged,
-                "touchdown": self.touchdown}
+        return levitation_metrics(self.peak_orbit_m, self.peak_relative_displacement_m,
+                                  self.peak_current_a, self.peak_voltage_v,
+                                  self.peak_voltage_demand_v, self.saturation_time_s,
+                                  self.simulated_time_s, self.diverged, self.touchdown)
+
+
+def levitation_metrics(peak_orbit, peak_relative, peak_current, peak_voltage,
+                       peak_voltage_demand, saturation_time, simulated_time, diverged,
+                       touchdown) -> dict:
+    """The levitation metrics of one rotor (SI, units in the keys) from its peaks: orbit radius
+    at A and B (2,), relative displacement, current, voltage and its demand per axis (5,)."""
+    orb, rel = np.asarray(peak_orbit, float), np.asarray(peak_relative, float)
+    return {"peak_relative_displacement_a_m": float(orb[0]),
+            "peak_relative_displacement_b_m": float(orb[1]),
+            "peak_relative_displacement_axial_m": float(rel[4]),
+            "peak_relative_displacement_m": float(max(orb.max(), rel[4])),
+            "peak_current_a": float(np.max(peak_current)),
+            "peak_voltage_v": float(np.max(peak_voltage)),
+            "peak_voltage_demand_v": float(np.max(peak_voltage_demand)),
+            "saturation_time_s": float(saturation_time),
+            "simulated_time_s": float(simulated_time), "diverged": bool(diverged),
+            "touchdown": bool(touchdown)}
 
 
 def initial_state(loop: ClosedLoop, rotor, spin: float, eccentricity: float,
