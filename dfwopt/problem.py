@@ -131,6 +131,8 @@ def parse_problem(data: dict, file: str = "<input>", name: str | None = None) ->
              for k, cls in sections.items() if k in data or k in ("problem", "drilling")}
     from .apmd.spec import check_with_drilling
     check_with_drilling(built.get("apmd"), built["drilling"], file)
+    from .amb.spec import check_with_drilling as amb_with_drilling
+    amb_with_drilling(built.get("amb"), built["drilling"], file)
     from .catcher.spec import check_with_amb
     check_with_amb(built.get("catcher"), built.get("amb"), file)
     return Problem(name=name or Path(file).stem, path=str(file), meta=built["problem"],

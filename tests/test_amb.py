@@ -598,3 +598,17 @@ def test_a_module_outside_the_string_names_its_key():
     with pytest.raises(ValueError, match="amb.module_depth"):
         fem_levitation(dataclasses.replace(SPEC, module_depth=1e4), ROTOR, cand,
                        Drilling(model="fem_bha"), quick=True)
+
+
+def test_a_module_above_the_fem_string_is_exit_2_naming_its_key(tmp_path):
+    from dfwopt.cli import main
+    from dfwopt.core.data import shipped
+    src = shipped("problems")["flywheel_1kwh"].read_text()
+    src = src.replace('model = "lumped"', 'model = "fem_bha"', 1)
+    src = src.replace("[amb]", '[amb]\nmodule_depth = "1 km"', 1)
+    f = tmp_path / "fem_amb.toml"
+    f.write_text(src)
+    with pytest.raises(ProblemError, match=r"amb\.module_depth: 1000 m is above the top"):
+        from dfwopt.problem import load_problem
+        load_problem(f)
+    assert main(["solve", str(f), "--out", str(tmp_path / "o"), "--quick"]) == 2

@@ -20,7 +20,8 @@ from typing import Literal
 from dfwopt.core.schema import opt, q
 from dfwopt.core.units import rpm_to_rad_s
 
-__all__ = ["AMBSpec", "RadialAxis", "AxialAxis", "RotordynamicsSpec", "SCENARIOS"]
+__all__ = ["AMBSpec", "RadialAxis", "AxialAxis", "RotordynamicsSpec", "SCENARIOS",
+           "check_with_drilling"]
 
 #: Verification scenarios of the seed's sec 5.4 (Figs 5.50-5.74).
 SCENARIOS = ("nominal", "cross_coupled", "doubled_radial_gains", "sensor_noise")
@@ -180,3 +181,25 @@ class AMBSpec:
         """The BHA's dominant axial frequency [rad/s] (roller cone, one lobe: b w_d)."""
         return self.top_drive_speed if self.bha_axial_frequency is None else \
             self.bha_axial_frequency
+
+
+def check_with_drilling(amb: AMBSpec | None, drilling, file: str) -> None:
+    """``[amb] module_depth`` against a FEM ``[drilling]`` model (called when a problem is
+    loaded; the lumped collar is rigid and has no places): the rotor's centre of mass must lie
+    on the string. Whether the sized rotor's bearings fit too is checked when its length is
+    known (:func:`dfwopt.amb.coupled.fem_levitation`, the same key).
+
+    Raises
+    ------
+    ProblemError
+        ``amb.module_depth`` above the string's top.
+    """
+    from dfwopt.core.errors import ProblemError
+    from dfwopt.models.drilling import fem_spec
+    if amb is None or drilling.model == "lumped":
+        return
+    top = fem_spec(drilling).length
+    if amb.module_depth >= top:
+        raise ProblemError(file, "amb.module_depth",
+                           f"{amb.module_depth:g} m is above the top of the {drilling.model} "
+                           f"string ({top:.4g} m above the bit)")

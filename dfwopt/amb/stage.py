@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from dfwopt.core.errors import VerificationError
+from dfwopt.core.errors import ProblemError, VerificationError
 from dfwopt.core.stage import StageOutcome
 from dfwopt.sim.levitation import BHAMotion, harmonic_bha_motion
 from dfwopt.models.rotor.loop import iso_zone
@@ -150,9 +150,13 @@ def run(problem, earlier, ctx) -> StageOutcome[AMBResult]:
                        f"{problem.drilling.model} at {problem.amb.module_depth:g} m")
         d = res.design
         cand = Candidate(d.name, (d.radial_gp, d.radial_gd_s), (d.axial_gp, d.axial_gd_s))
-        res = replace(res, fem_levitation=fem_levitation(
-            problem.amb, prepare_rotor(problem.amb, rotor), cand, problem.drilling,
-            quick=ctx.quick))
+        try:
+            fl = fem_levitation(problem.amb, prepare_rotor(problem.amb, rotor), cand,
+                                problem.drilling, quick=ctx.quick)
+        except ValueError as exc:  # the sized rotor's bearings off the string: the key's
+            key, _, why = str(exc).partition(": ")
+            raise ProblemError(problem.path, key, why) from None
+        res = replace(res, fem_levitation=fl)
     if res.accepted is not None:
         res = replace(res, figures=draw_figures(res, ctx.out_dir))
     return StageOutcome("amb", res, tuple(res.verdicts))
